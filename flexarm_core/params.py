@@ -1,0 +1,118 @@
+"""Physical and controller parameters, with the paper's platform (section 4.1) as defaults."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .fields import spec
+
+DISCRETIZATIONS = ("tustin", "zoh", "foh", "backward_diff", "euler")
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """The true arm: DC motor with gear, massless flexible beam, tip mass.
+
+    Parameters
+    ----------
+    tip_mass : float
+        Tip load m [kg]; the controller does not know it.
+    coulomb_friction : float
+        Coulomb friction Gc on the motor shaft [N m] (an assumption: the paper does not report it).
+    stiffness : float
+        Beam stiffness c = 3 EI / L [N m]. The paper prints EI = 0.260 N m^2, which gives
+        c = 1.56, but uses c = 1.585 (and omega_0 = 14.54 rad/s) everywhere, and its equations
+        (29)-(32) follow from c = 1.585; so the stiffness is the input and EI is derived.
+    length : float
+        Beam length L [m].
+    motor_inertia : float
+        Motor inertia J [kg m^2].
+    viscous_friction : float
+        Viscous friction nu [N m s].
+    motor_constant : float
+        Electromechanical constant k of motor and servo-amplifier [N m / V].
+    gear_ratio : float
+        Reduction ratio n [-]; the motor-shaft angle is n * theta_m.
+    voltage_limit : float
+        Servo-amplifier input range u_max [V].
+    """
+
+    tip_mass: float = spec(0.03, unit="kg", doc="true tip mass m", gt=0, le=100)
+    coulomb_friction: float = spec(0.02, unit="N m", doc="Coulomb friction on the motor shaft", ge=0, le=10)
+    stiffness: float = spec(1.585, unit="N m", doc="beam stiffness c = 3EI/L", gt=0, le=1e4)
+    length: float = spec(0.5, unit="m", doc="beam length L", gt=0, le=10)
+    motor_inertia: float = spec(6.87e-5, unit="kg m^2", doc="motor inertia J", gt=0, le=10)
+    viscous_friction: float = spec(1.041e-3, unit="N m s", doc="viscous friction nu", ge=0, le=10)
+    motor_constant: float = spec(0.21, unit="N m/V", doc="motor constant k", gt=0, le=100)
+    gear_ratio: float = spec(50.0, unit="-", doc="gear reduction ratio n", ge=1, le=1000)
+    voltage_limit: float = spec(10.0, unit="V", doc="voltage limit u_max", gt=0, le=1000)
+
+    @property
+    def flexural_rigidity(self) -> float:
+        """EI = c L / 3 [N m^2], for information."""
+        return self.stiffness * self.length / 3.0
+
+    @property
+    def omega0(self) -> float:
+        """Natural frequency of the clamped beam, sqrt(c / (m L^2)) [rad/s]."""
+        return math.sqrt(self.stiffness / (self.tip_mass * self.length**2))
+
+    @property
+    def A(self) -> float:
+        """Motor gain k / (n J) [rad / (V s^2)] of G_m(s) = A / (s (s + B))."""
+        return self.motor_constant / (self.gear_ratio * self.motor_inertia)
+
+    @property
+    def B(self) -> float:
+        """Motor pole nu / J [1/s]."""
+        return self.viscous_friction / self.motor_inertia
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Two-stage GPI controller (paper section 3).
+
+    Parameters
+    ----------
+    outer_pole : float
+        a: the outer (tip) loop's triple closed-loop pole sits at -a [rad/s].
+    inner_pole : float
+        p: the inner (motor) loop's quadruple closed-loop pole sits at -p [rad/s].
+    design_tip_mass : float
+        Tip mass the controller is designed for [kg]; the true one may differ.
+    discretization : str
+        ``control.c2d`` method for both loops: tustin (default), zoh, foh, backward_diff, euler.
+    anti_windup : bool
+        Freeze the inner loop's integrators while the voltage saturates and the error pushes
+        further into saturation (off by default: the paper's law).
+    """
+
+    outer_pole: float = spec(12.0, unit="rad/s", doc="outer loop triple pole a", gt=0, le=2000)
+    inner_pole: float = spec(110.0, unit="rad/s", doc="inner loop quadruple pole p", gt=0, le=5000)
+    design_tip_mass: float = spec(0.03, unit="kg", doc="tip mass assumed by the design", gt=0, le=100)
+    discretization: str = spec("tustin", doc="c2d method", choices=DISCRETIZATIONS)
+    anti_windup: bool = spec(False, doc="clamp the inner integrators while saturated")
+
+    def design_w2(self, plant: PlantParams) -> float:
+        """omega_0^2 assumed by the design, c / (m_design L^2) [rad^2/s^2]."""
+        return plant.stiffness / (self.design_tip_mass * plant.length**2)
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """What the controller sees.
+
+    Parameters
+    ----------
+    encoder_resolution : float
+        The hub angle is rounded to a multiple of this [rad] (0: perfect).
+    torque_noise : float
+        Standard deviation of the Gaussian noise on the strain-gauge torque [N m] (0: none).
+    seed : int
+        Seed of the noise generator; the same seed gives the same run.
+    """
+
+    encoder_resolution: float = spec(7e-5, unit="rad", doc="encoder quantisation step", ge=0, le=0.5)
+    torque_noise: float = spec(0.0, unit="N m", doc="strain-gauge noise std", ge=0, le=10)
+    seed: int = spec(0, doc="noise seed", ge=0, le=2**32 - 1)
