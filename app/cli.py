@@ -1,0 +1,172 @@
+"""`flexarm` (also `python -m app`): serve, simulate, batch, design."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="GPI control lab for a single-link flexible arm.")
+
+
+def _load(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise typer.BadParameter(f"{path}: no such file") from None
+    except json.JSONDecodeError as e:
+        raise typer.BadParameter(f"{path}: malformed JSON ({e})") from None
+
+
+def _fail(msg: str) -> None:
+    typer.echo(f"error: {msg}", err=True)
+    raise typer.Exit(2)
+
+
+@app.command()
+def serve(
+    host: Annotated[str | None, typer.Option(help="bind address [env FLEXARM_HOST, default 127.0.0.1]")] = None,
+    port: Annotated[int | None, typer.Option(help="port [env FLEXARM_PORT, default 8000]")] = None,
+    log_level: Annotated[str, typer.Option(help="uvicorn log level")] = "info",
+) -> None:
+    """Start the dashboard and API (one process, one port; the 3D view rides on it)."""
+    import uvicorn
+
+    from .main import create_app
+    from .settings import Settings
+
+    overrides: dict[str, Any] = {}
+    if host is not None:
+        overrides["host"] = host
+    if port is not None:
+        overrides["port"] = port
+    settings = Settings(**overrides)
+    application = create_app(settings)
+    typer.echo(f"flexarm dashboard on http://{settings.host}:{settings.port}", err=True)
+    # one worker: the 3D viewer and the jobs live in this process
+    uvicorn.run(application, host=settings.host, port=settings.port, log_level=log_level,
+                ws_max_size=settings.ws_max_message, timeout_graceful_shutdown=5)
+
+
+@app.command()
+def simulate(
+    scenario: Annotated[Path, typer.Argument(help="scenario JSON (every field optional)")],
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout)")] = None,
+) -> None:
+    """Simulate one scenario; write the signals as CSV and print the metrics."""
+    from flexarm_core import Scenario, ScenarioError
+    from flexarm_core import simulate as run
+
+    from .payloads import result_csv
+
+    try:
+        sc = Scenario.from_dict(_load(scenario))
+    except ScenarioError as e:
+        _fail(str(e))
+    r = run(sc)
+    text = result_csv(r)
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        output.write_text(text)
+    typer.echo(json.dumps(r.metrics, indent=2), err=True)
+
+
+@app.command()
+def batch(
+    sweep: Annotated[Path, typer.Argument(help='{"base": {...}, "sweep": {"plant.tip_mass": [..]}, "mode": "grid"}')],
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout)")] = None,
+) -> None:
+    """Run a sweep (grid or zip over field paths) with a progress bar; write one CSV row per run."""
+    from flexarm_core import Scenario, ScenarioError, batch_metrics
+
+    from .jobs import CHUNK, Job, expand
+
+    data = _load(sweep)
+    if not isinstance(data, dict):
+        _fail("sweep file: must be a JSON object with base, sweep and mode")
+    unknown = set(data) - {"base", "sweep", "mode"}
+    if unknown:
+        _fail(f"{sorted(unknown)[0]}: unknown field (known: base, sweep, mode)")
+    mode = data.get("mode", "grid")
+    if mode not in ("grid", "zip"):
+        _fail(f"mode: must be grid or zip, got {mode!r}")
+    spec = data.get("sweep")
+    if not isinstance(spec, dict) or not all(isinstance(v, list) for v in spec.values()):
+        _fail("sweep: must map field paths to lists of values")
+    try:
+        base = Scenario.from_dict(data.get("base") or {})
+        params, scenarios = expand(base, spec, mode, 1_000_000)
+    except ScenarioError as e:
+        _fail(str(e))
+    job = Job(id="cli", mode=mode, sweep=spec, params=params, scenarios=scenarios)
+    with typer.progressbar(length=job.total, label="simulating", file=sys.stderr) as bar:
+        for start in range(0, job.total, CHUNK):
+            mets = batch_metrics(scenarios[start : start + CHUNK])
+            job.results.extend({"params": params[start + i], "metrics": m} for i, m in enumerate(mets))
+            bar.update(len(mets))
+    text = job.csv()
+    if output is None:
+        sys.stdout.write(text)
+    else:
+        output.write_text(text)
+        typer.echo(f"{job.total} runs -> {output}", err=True)
+
+
+@app.command()
+def design(
+    scenario: Annotated[Path | None, typer.Argument(help="scenario JSON (default: the paper's)")] = None,
+    outer_pole: Annotated[float | None, typer.Option(help="a [rad/s]")] = None,
+    inner_pole: Annotated[float | None, typer.Option(help="p [rad/s]")] = None,
+    design_tip_mass: Annotated[float | None, typer.Option(help="assumed tip mass [kg]")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="the /api/v1/design payload")] = False,
+) -> None:
+    """Print the two GPI controllers in the paper's form, (29)-(32)."""
+    from flexarm_core import Scenario, ScenarioError, design_gpi
+
+    from .payloads import design_payload, dumps
+
+    try:
+        sc = Scenario.from_dict(_load(scenario) if scenario else {})
+        changes = {k: v for k, v in (("controller.outer_pole", outer_pole),
+                                     ("controller.inner_pole", inner_pole),
+                                     ("controller.design_tip_mass", design_tip_mass)) if v is not None}
+        sc = sc.replace(**changes)
+    except ScenarioError as e:
+        _fail(str(e))
+    if as_json:
+        typer.echo(dumps(design_payload(sc)).decode())
+        return
+    d = design_gpi(sc.plant, sc.controller, sc.sample_time)
+    g2, g1, g0 = d.gamma
+    a3, a2, a1, a0 = d.alpha
+    typer.echo(f"a = {d.a:g}, p = {d.p:g}, omega0 = {d.omega0:.4g} rad/s, A = {d.A:.4g}, B = {d.B:.4g}")
+    typer.echo(f"(29) (theta_m - theta_m*)/(theta_t* - theta_t) = ({g1:.4g} s {_sgn(g0)} {abs(g0):.4g}) / (s + {g2:.4g})")
+    typer.echo(f"(30) theta_m* = {1 / d.w2:.3e} theta_t*'' + theta_t*")
+    typer.echo(f"(31) (u_c - u_c*)/(theta_mr* - theta_m) = ({a2:.3e} s^2 + {a1:.3e} s + {a0:.3e}) / (s (s + {a3:.5g}))")
+    typer.echo(f"(32) u_c* = {1 / d.A:.3e} theta_m*'' + {d.B / d.A:.4g} theta_m*'")
+    typer.echo(f"discrete ({d.method}, Ts = {d.sample_time:g} s): outer {_dtf(d.outer_d)}; inner {_dtf(d.inner_d)}")
+
+
+def _sgn(v: float) -> str:
+    return "-" if v < 0 else "+"
+
+
+def _dtf(tf: Any) -> str:
+    import numpy as np
+
+    num = np.atleast_1d(np.squeeze(tf.num[0][0]))
+    den = np.atleast_1d(np.squeeze(tf.den[0][0]))
+    return f"num {[float(f'{v:.6g}') for v in num]} den {[float(f'{v:.6g}') for v in den]}"
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,36 @@
+"""Named scenarios, each a lesson of the paper."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from flexarm_core import Scenario
+
+_PRESETS: list[tuple[str, str, str, dict[str, Any]]] = [
+    ("paper", "The paper's platform",
+     "Section 4: a = 12, p = 110, 30 g tip: the tip tracks the move with sub-milliradian error "
+     "and the voltage stays far from the 10 V limit.", {}),
+    ("heavy_payload", "Heavy payload (3x the design mass)",
+     "The controller assumes 30 g but the tip carries 90 g: omega_0 drops, the outer loop "
+     "loses damping and the tip overshoots, yet it still converges (robustness to m).",
+     {"plant.tip_mass": 0.09, "duration": 6.0}),
+    ("high_friction", "High Coulomb friction, no compensation",
+     "Four times the friction on the motor shaft: the hub sticks and slips, and the integral "
+     "action of the GPI inner loop still drives the error to zero without friction "
+     "compensation.", {"plant.coulomb_friction": 0.08}),
+    ("noisy_sensors", "Noisy gauges and a coarse encoder",
+     "Strain-gauge noise and a 1 mrad encoder: the noise goes straight into the voltage "
+     "through the torque compensation and the tip estimate; slower poles filter more.",
+     {"sensors.torque_noise": 0.003, "sensors.encoder_resolution": 1e-3}),
+    ("aggressive_poles", "Aggressive poles that saturate",
+     "a = 40, p = 400 and a fast 0.3 s move: the tip tracks, but the high inner-loop gain turns "
+     "encoder steps into a voltage that hits the +-10 V limit about a sixth of the time.",
+     {"controller.outer_pole": 40.0, "controller.inner_pole": 400.0,
+      "reference.moves.0.duration": 0.3}),
+]
+
+
+def presets() -> list[dict[str, Any]]:
+    base = Scenario()
+    return [{"name": n, "title": t, "description": d, "scenario": base.replace(**ch).to_dict()}
+            for n, t, d, ch in _PRESETS]

@@ -1,0 +1,185 @@
+"""WS /api/v1/stream: runs streamed in chunks; the latest run wins."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import re
+import uuid
+from typing import Any
+
+import orjson
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from pydantic import ValidationError
+
+from flexarm_core import ScenarioError
+
+from ..errors import validation_payload
+from ..limits import json_depth_exceeds
+from ..payloads import dumps, encode_stream
+from ..schemas import ScenarioModel, to_scenario
+from ..settings import Settings
+from .common import check_limits, off_loop
+
+router = APIRouter(tags=["stream"])
+log = logging.getLogger("flexarm.stream")
+TAB_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+MAX_ID = 128
+
+
+class Stream:
+    """One websocket: receives commands, runs at most one simulation stream at a time."""
+
+    def __init__(self, ws: WebSocket, tab: str, settings: Settings) -> None:
+        self.ws = ws
+        self.tab = tab
+        self.settings = settings
+        self.task: asyncio.Task[None] | None = None
+        self.send_lock = asyncio.Lock()
+        self.closed = False
+        self.last_id: str | None = None
+
+    async def send(self, data: bytes) -> None:
+        if self.closed:
+            return
+        async with self.send_lock:
+            try:
+                await asyncio.wait_for(self.ws.send_text(data.decode()),
+                                       timeout=self.settings.ws_send_timeout)
+            except (TimeoutError, RuntimeError, WebSocketDisconnect, OSError):
+                # a client that does not read (or is gone) is dropped, not buffered for
+                self.closed = True
+                with contextlib.suppress(Exception):
+                    await self.ws.close(code=1008)
+
+    async def error(self, run_id: Any, detail: str, field: str | None = None) -> None:
+        await self.send(dumps({"type": "error", "id": run_id, "detail": detail, "field": field}))
+
+    async def cancel(self) -> None:
+        if self.task is not None and not self.task.done():
+            self.task.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await self.task
+        self.task = None
+
+    async def handle(self, text: str) -> None:
+        if len(text) > self.settings.ws_max_message:
+            await self.error(None, f"frame: larger than {self.settings.ws_max_message} bytes", "frame")
+            return
+        if json_depth_exceeds(text, 32):
+            await self.error(None, "frame: JSON nested too deeply", "frame")
+            return
+        try:
+            msg = orjson.loads(text)
+        except orjson.JSONDecodeError as e:
+            await self.error(None, f"frame: malformed JSON ({e})", "frame")
+            return
+        if not isinstance(msg, dict):
+            await self.error(None, "frame: must be a JSON object with a type", "frame")
+            return
+        kind = msg.get("type")
+        run_id = msg.get("id")
+        if run_id is not None and (not isinstance(run_id, str | int) or len(str(run_id)) > MAX_ID):
+            await self.error(None, f"id: must be a string of at most {MAX_ID} characters", "id")
+            return
+        if kind == "run":
+            await self.cancel()  # latest wins: nothing queues behind a drag
+            pace = msg.get("pace", "fast")
+            if pace not in ("fast", "realtime"):
+                await self.error(run_id, f"pace: must be 'fast' or 'realtime', got {pace!r}", "pace")
+                return
+            self.last_id = run_id
+            self.task = asyncio.create_task(self.run(run_id, msg.get("scenario"), pace))
+        elif kind == "cancel":
+            await self.cancel()
+            await self.send(dumps({"type": "cancelled", "id": self.last_id}))
+        elif kind == "replay":
+            viewer = getattr(self.ws.app.state, "viewer", None)
+            ok = viewer is not None and viewer.replay(self.tab)
+            if ok:
+                await self.send(dumps({"type": "replay", "id": self.last_id}))
+            else:
+                await self.error(self.last_id, "replay: no run to replay on this tab yet", "type")
+        elif kind == "ping":
+            await self.send(dumps({"type": "pong", "id": run_id}))
+        else:
+            await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
+
+    async def run(self, run_id: Any, scenario: Any, pace: str) -> None:
+        try:
+            try:
+                model = ScenarioModel.model_validate(scenario if scenario is not None else {})
+                sc = check_limits(to_scenario(model), self.settings)
+            except ValidationError as e:
+                p = validation_payload(list(e.errors()))
+                await self.error(run_id, f"scenario.{p['detail']}", f"scenario.{p['field']}")
+                return
+            except ScenarioError as e:
+                await self.error(run_id, f"scenario.{e.field}: {e.message}", f"scenario.{e.field}")
+                return
+            result, frames = await off_loop(self.ws, encode_stream, sc, run_id,
+                                            self.settings.stream_chunk)
+            loop = asyncio.get_running_loop()
+            await self.send(frames[0])
+            viewer = getattr(self.ws.app.state, "viewer", None)
+            if viewer is not None:
+                viewer.play(self.tab, result.t, result.theta_m, result.theta_t,
+                            result.theta_t_ref, tip_mass=sc.plant.tip_mass, length=sc.plant.length)
+            t0 = loop.time()
+            chunk = self.settings.stream_chunk
+            n = result.signals.shape[1]
+            for i, frame in enumerate(frames[1:-1]):
+                if pace == "realtime":
+                    # send a chunk once the wall clock has reached its last sample
+                    last = min((i + 1) * chunk, n) - 1
+                    delay = t0 + float(result.t[last]) - loop.time()
+                    if delay > 0:
+                        await asyncio.sleep(delay)
+                else:
+                    await asyncio.sleep(0)  # let a newer run or a cancel in
+                await self.send(frame)
+                if self.closed:
+                    return
+            await self.send(frames[-1])
+        except asyncio.CancelledError:
+            raise
+        except Exception as e:  # never a dropped socket for one bad run
+            log.exception("stream run failed")
+            await self.error(run_id, f"internal: {type(e).__name__}: {e}")
+
+
+@router.websocket("/api/v1/stream")
+async def stream(ws: WebSocket) -> None:
+    st = ws.app.state
+    settings: Settings = st.settings
+    tab = ws.query_params.get("tab") or uuid.uuid4().hex
+    if not TAB_RE.match(tab):
+        await ws.close(code=1008, reason="tab: 1-64 characters A-Z a-z 0-9 _ -")
+        return
+    if st.streams >= settings.max_streams:
+        await ws.close(code=1013, reason="too many streams; try again later")
+        return
+    await ws.accept()
+    st.streams += 1
+    s = Stream(ws, tab, settings)
+    try:
+        while not s.closed:
+            msg = await ws.receive()
+            if msg["type"] == "websocket.disconnect":
+                break
+            text = msg.get("text")
+            if text is None:
+                raw = msg.get("bytes") or b""
+                try:
+                    text = raw.decode("utf-8")
+                except UnicodeDecodeError:
+                    await s.error(None, "frame: binary frames must be UTF-8 JSON", "frame")
+                    continue
+            await s.handle(text)
+    except WebSocketDisconnect:
+        pass
+    finally:
+        s.closed = True
+        await s.cancel()
+        st.streams -= 1

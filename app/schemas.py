@@ -1,0 +1,136 @@
+"""Pydantic request/response models, generated from the core's dataclasses so that defaults,
+ranges, units and descriptions have one source (flexarm_core field metadata)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, create_model
+
+from flexarm_core import ControllerParams, Move, PlantParams, Scenario, SensorParams
+
+_STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+def _model_from(cls: type, name: str) -> type[BaseModel]:
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        meta = f.metadata
+        desc = meta.get("doc", "")
+        if meta.get("unit"):
+            desc = f"{desc} [{meta['unit']}]"
+        if meta.get("choices"):
+            typ: Any = Literal[tuple(meta["choices"])]  # type: ignore[valid-type]
+        elif isinstance(f.default, bool):
+            typ = bool
+        elif isinstance(f.default, int):
+            typ = int
+        else:
+            typ = float
+        bounds = {k: meta[k] for k in ("gt", "ge", "lt", "le") if meta.get(k) is not None}
+        fields[f.name] = (typ, Field(f.default, description=desc, **bounds))
+    return create_model(name, __config__=_STRICT, __doc__=(cls.__doc__ or "").split("\n")[0],
+                        **fields)
+
+
+ControllerModel = _model_from(ControllerParams, "Controller")
+PlantModel = _model_from(PlantParams, "Plant")
+SensorsModel = _model_from(SensorParams, "Sensors")
+MoveModel = _model_from(Move, "Move")
+
+
+class ReferenceModel(BaseModel):
+    """The tip reference: rest-to-rest moves in time order, from 0."""
+
+    model_config = _STRICT
+    moves: list[MoveModel] = Field(  # type: ignore[valid-type]
+        default_factory=lambda: [MoveModel()], min_length=1, max_length=64
+    )
+
+
+_top = {f.name: f for f in dataclasses.fields(Scenario)}
+
+
+class ScenarioModel(BaseModel):
+    """A scenario; every field optional, defaults are the paper's platform."""
+
+    model_config = ConfigDict(
+        extra="forbid", strict=True, allow_inf_nan=False,
+        json_schema_extra={"examples": [
+            {"controller": {"outer_pole": 12, "inner_pole": 110},
+             "plant": {"tip_mass": 0.06}, "duration": 3.0},
+        ]},
+    )
+    controller: ControllerModel = Field(default_factory=ControllerModel)  # type: ignore[valid-type]
+    plant: PlantModel = Field(default_factory=PlantModel)  # type: ignore[valid-type]
+    sensors: SensorsModel = Field(default_factory=SensorsModel)  # type: ignore[valid-type]
+    reference: ReferenceModel = Field(default_factory=ReferenceModel)
+    duration: float = Field(3.0, gt=0, le=_top["duration"].metadata["le"],
+                            description="simulated time [s]")
+    sample_time: float = Field(0.002, ge=_top["sample_time"].metadata["ge"],
+                               le=_top["sample_time"].metadata["le"],
+                               description="control period Ts [s]")
+
+
+class BatchRequest(BaseModel):
+    """A sweep: every combination (grid) or element-wise pairs (zip) of the listed values."""
+
+    model_config = ConfigDict(
+        extra="forbid", strict=True, allow_inf_nan=False,
+        json_schema_extra={"examples": [
+            {"base": {}, "sweep": {"plant.tip_mass": [0.03, 0.06, 0.12],
+                                   "controller.outer_pole": [8, 12]}, "mode": "grid"},
+        ]},
+    )
+    base: ScenarioModel = Field(default_factory=ScenarioModel)
+    sweep: dict[str, list[float | int | bool | str]] = Field(
+        ..., description="field path -> values, e.g. {\"plant.tip_mass\": [0.03, 0.06]}",
+        max_length=8,
+    )
+    mode: Literal["grid", "zip"] = "grid"
+
+
+class BatchCreated(BaseModel):
+    id: str
+    total: int
+
+
+class BatchRow(BaseModel):
+    params: dict[str, Any]
+    metrics: dict[str, Any]
+
+
+class BatchStatus(BaseModel):
+    id: str
+    status: Literal["running", "done", "cancelled", "error"]
+    done: int
+    total: int
+    mode: str
+    sweep: dict[str, list[Any]]
+    detail: str | None = None
+    results: list[BatchRow] | None = None
+
+
+class Preset(BaseModel):
+    name: str
+    title: str
+    description: str
+    scenario: dict[str, Any]
+
+
+class Presets(BaseModel):
+    presets: list[Preset]
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    version: str
+    viewer: dict[str, Any]
+    jobs: int
+    streams: int
+
+
+def to_scenario(model: BaseModel) -> Scenario:
+    """Validated pydantic body -> core Scenario (cross-field checks happen here)."""
+    return Scenario.from_dict(model.model_dump())
