@@ -29,7 +29,8 @@ def _fail(msg: str) -> None:
 
 @app.command()
 def serve(
-    host: Annotated[str | None, typer.Option(help="bind address [env FLEXARM_HOST, default 127.0.0.1]")] = None,
+    host: Annotated[str | None,
+                    typer.Option(help="bind address [env FLEXARM_HOST, default 127.0.0.1]")] = None,
     port: Annotated[int | None, typer.Option(help="port [env FLEXARM_PORT, default 8000]")] = None,
     log_level: Annotated[str, typer.Option(help="uvicorn log level")] = "info",
 ) -> None:
@@ -78,7 +79,8 @@ def simulate(
 
 @app.command()
 def batch(
-    sweep: Annotated[Path, typer.Argument(help='{"base": {...}, "sweep": {"plant.tip_mass": [..]}, "mode": "grid"}')],
+    sweep: Annotated[Path, typer.Argument(
+        help='{"base": {...}, "sweep": {"plant.tip_mass": [..]}, "mode": "grid"}')],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout)")] = None,
 ) -> None:
     """Run a sweep (grid or zip over field paths) with a progress bar; write one CSV row per run."""
@@ -104,11 +106,15 @@ def batch(
     except ScenarioError as e:
         _fail(str(e))
     job = Job(id="cli", mode=mode, sweep=spec, params=params, scenarios=scenarios)
+    tty = sys.stderr.isatty()
     with typer.progressbar(length=job.total, label="simulating", file=sys.stderr) as bar:
         for start in range(0, job.total, CHUNK):
             mets = batch_metrics(scenarios[start : start + CHUNK])
             job.results.extend({"params": params[start + i], "metrics": m} for i, m in enumerate(mets))
             bar.update(len(mets))
+            if not tty:  # click draws no bar into a pipe or a log: print the progress as lines
+                done = len(job.results)
+                print(f"simulating {done}/{job.total} ({100 * done // job.total}%)", file=sys.stderr)
     text = job.csv()
     if output is None:
         sys.stdout.write(text)
@@ -145,11 +151,14 @@ def design(
     g2, g1, g0 = d.gamma
     a3, a2, a1, a0 = d.alpha
     typer.echo(f"a = {d.a:g}, p = {d.p:g}, omega0 = {d.omega0:.4g} rad/s, A = {d.A:.4g}, B = {d.B:.4g}")
-    typer.echo(f"(29) (theta_m - theta_m*)/(theta_t* - theta_t) = ({g1:.4g} s {_sgn(g0)} {abs(g0):.4g}) / (s + {g2:.4g})")
+    typer.echo("(29) (theta_m - theta_m*)/(theta_t* - theta_t) = "
+               f"({g1:.4g} s {_sgn(g0)} {abs(g0):.4g}) / (s + {g2:.4g})")
     typer.echo(f"(30) theta_m* = {1 / d.w2:.3e} theta_t*'' + theta_t*")
-    typer.echo(f"(31) (u_c - u_c*)/(theta_mr* - theta_m) = ({a2:.3e} s^2 + {a1:.3e} s + {a0:.3e}) / (s (s + {a3:.5g}))")
+    typer.echo("(31) (u_c - u_c*)/(theta_mr* - theta_m) = "
+               f"({a2:.3e} s^2 + {a1:.3e} s + {a0:.3e}) / (s (s + {a3:.5g}))")
     typer.echo(f"(32) u_c* = {1 / d.A:.3e} theta_m*'' + {d.B / d.A:.4g} theta_m*'")
-    typer.echo(f"discrete ({d.method}, Ts = {d.sample_time:g} s): outer {_dtf(d.outer_d)}; inner {_dtf(d.inner_d)}")
+    typer.echo(f"discrete ({d.method}, Ts = {d.sample_time:g} s): "
+               f"outer {_dtf(d.outer_d)}; inner {_dtf(d.inner_d)}")
 
 
 def _sgn(v: float) -> str:

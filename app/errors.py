@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
@@ -22,7 +24,7 @@ def field_path(loc: tuple[Any, ...] | list[Any]) -> str:
     return ".".join(parts) or "body"
 
 
-def validation_payload(errors: list[dict[str, Any]]) -> dict[str, Any]:
+def validation_payload(errors: Sequence[Any]) -> dict[str, Any]:
     items = []
     for e in errors[:20]:
         path = field_path(e.get("loc", ()))
@@ -55,6 +57,15 @@ def install(app: FastAPI) -> None:
     @app.exception_handler(ScenarioError)
     async def _scenario(_: Request, exc: ScenarioError) -> JSONResponse:
         return JSONResponse(scenario_error_payload(exc), status_code=422)
+
+    @app.exception_handler(ArithmeticError)
+    @app.exception_handler(np.linalg.LinAlgError)
+    async def _numeric(_: Request, exc: Exception) -> JSONResponse:
+        # the bounds keep the physics sane, but a combination of extremes can still leave the
+        # design numerically degenerate: that is the input's doing, so a 422, not a 500
+        log.warning("numerically degenerate scenario: %r", exc)
+        return JSONResponse({"detail": f"scenario: numerically degenerate ({type(exc).__name__}: "
+                             f"{exc})", "field": "scenario"}, status_code=422)
 
     @app.exception_handler(RecursionError)
     async def _recursion(_: Request, exc: RecursionError) -> JSONResponse:

@@ -17,7 +17,7 @@ from flexarm_core import METRICS, Scenario, ScenarioError, batch_metrics
 CHUNK = 512  # runs per compiled batch call: progress granularity and cancel latency
 
 
-class JobLimit(Exception):
+class JobLimitError(Exception):
     """Too many jobs: the client should retry later (429)."""
 
 
@@ -35,9 +35,10 @@ class Job:
     finished_at: float | None = None
     cancel: threading.Event = field(default_factory=threading.Event)
 
-    @property
-    def total(self) -> int:
-        return len(self.scenarios)
+    total: int = 0
+
+    def __post_init__(self) -> None:
+        self.total = len(self.scenarios)
 
     def status_dict(self, with_results: bool = True) -> dict[str, Any]:
         out: dict[str, Any] = {"id": self.id, "status": self.status, "done": self.done,
@@ -123,7 +124,7 @@ class JobManager:
             self._prune()
             running = sum(1 for j in self._jobs.values() if j.status == "running")
             if running >= self.max_running or len(self._jobs) >= self.max_stored:
-                raise JobLimit(f"{running} jobs running, {len(self._jobs)} kept; try again later")
+                raise JobLimitError(f"{running} jobs running, {len(self._jobs)} kept; try again later")
             job = Job(id=uuid.uuid4().hex, mode=mode, sweep=sweep, params=params,
                       scenarios=scenarios)
             self._jobs[job.id] = job

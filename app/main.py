@@ -3,6 +3,7 @@ simulation pool, the batch jobs and the 3D viewer."""
 
 from __future__ import annotations
 
+import asyncio
 import logging
 from collections.abc import AsyncIterator
 from concurrent.futures import ThreadPoolExecutor
@@ -43,6 +44,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         app.state.jobs = JobManager(settings.max_running_jobs, settings.max_stored_jobs,
                                     settings.job_ttl)
         app.state.streams = 0
+        app.state.loop = asyncio.get_running_loop()
         app.state.viewer = viewer
         if viewer is not None:
             viewer.start()

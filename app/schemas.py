@@ -21,7 +21,7 @@ def _model_from(cls: type, name: str) -> type[BaseModel]:
         if meta.get("unit"):
             desc = f"{desc} [{meta['unit']}]"
         if meta.get("choices"):
-            typ: Any = Literal[tuple(meta["choices"])]  # type: ignore[valid-type]
+            typ: Any = Literal[tuple(meta["choices"])]
         elif isinstance(f.default, bool):
             typ = bool
         elif isinstance(f.default, int):

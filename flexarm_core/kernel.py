@@ -36,7 +36,7 @@ N_SIGNALS = 9
  S_GAMMA) = range(N_SIGNALS)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reference_at(t, mv_from, mv_to, mv_start, mv_dur, out):
     """theta_t* and its derivatives 0..4 at time t (sum of non-overlapping moves)."""
     for k in range(5):
@@ -57,7 +57,7 @@ def reference_at(t, mv_from, mv_to, mv_start, mv_dur, out):
                 scale /= mv_dur[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reference_array(t, mv_from, mv_to, mv_start, mv_dur):
     """Reference derivatives 0..4 on a time grid, shape (5, len(t))."""
     out = np.empty((5, t.size))
@@ -68,7 +68,7 @@ def reference_array(t, mv_from, mv_to, mv_start, mv_dur):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _expm_aug(M, b, tau, E):
     """E = expm([[M, b], [0, 0]] * tau), 5x5, by scaling and squaring of a Taylor series."""
     A = np.zeros((5, 5))
@@ -97,7 +97,7 @@ def _expm_aug(M, b, tau, E):
         E[:, :] = E @ E
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _propagate(M, b, tau, tin, x, out):
     """out = state after tau seconds from x under constant input torque tin (no event).
 
@@ -151,7 +151,7 @@ def _propagate(M, b, tau, tin, x, out):
     out[3] = o3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _first_level_time(d0, v0, W, level, upward, tmax):
     """First t in [0, tmax] where d(t) = d0 cos(W t) + v0/W sin(W t) crosses `level` upward
     (or downward), or -1. Called from inside the band, so that is the first exit there."""
@@ -168,7 +168,7 @@ def _first_level_time(d0, v0, W, level, upward, tmax):
     return t if t <= tmax else -1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def noise_sequence(seed, n, std):
     """Gauge noise N(0, std^2), reproducible from the seed (the same in single and batch runs)."""
     if std <= 0.0:
@@ -177,7 +177,7 @@ def noise_sequence(seed, n, std):
     return np.random.standard_normal(n) * std
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp):
     """Advance the plant over one sample of length h with voltage u held; returns the new mode.
 
@@ -279,7 +279,7 @@ def step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp):
     return mode
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_matrices(J, nu, c, m, L, n, kmot):
     """Continuous linear part x' = M x + b tau, tau = gear-side input torque [N m]."""
     M = np.zeros((4, 4))
@@ -296,7 +296,7 @@ def plant_matrices(J, nu, c, m, L, n, kmot):
     return M, b, W2
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def run_loop(
     p, bo, ao, bi, ai, mv_from, mv_to, mv_start, mv_dur, noise, u_open, out
 ):
@@ -355,10 +355,12 @@ def run_loop(
             break
         u = min(max(u_raw, -umax), umax)
         zo = bo[1] * e_o - ao[1] * yo
-        if not (anti_windup and abs(u_raw) > umax and e_i * u_raw > 0.0):
-            z1n = bi[1] * e_i - ai[1] * v + z2
-            z2 = bi[2] * e_i - ai[2] * v
-            z1 = z1n
+        # anti-windup (conditioning): the recursion sees the inner output actually applied,
+        # so its integrator cannot run away while the voltage is clipped
+        v_used = v + (u - u_raw) if anti_windup else v
+        z1n = bi[1] * e_i - ai[1] * v_used + z2
+        z2 = bi[2] * e_i - ai[2] * v_used
+        z1 = z1n
         out[S_T, k] = t
         out[S_THETA_T_REF, k] = r[0]
         out[S_THETA_T, k] = x[2]
@@ -400,7 +402,7 @@ def run_loop(
     return diverged
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def compute_metrics(out, move_from, move_to, move_start, umax, metrics):
     """SPEC 4 metrics of one run's signals into metrics (NaN where undefined)."""
     N = out.shape[1]
@@ -458,7 +460,7 @@ def compute_metrics(out, move_from, move_to, move_start, umax, metrics):
             metrics[M_SETTLING] = out[S_T, last_out + 1] - move_start
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def sampled_loop_matrix(p, bo, ao, bi, ai):
     """Closed-loop matrix of the linearised sampled-data loop (no friction or saturation,
     perfect sensors), true plant with the designed discrete controller: state
@@ -490,7 +492,7 @@ def sampled_loop_matrix(p, bo, ao, bi, ai):
     return F
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def run_batch(P, BO, AO, BI, AI, MV, NMV, NS, noise_std, seeds, keep, OUT, MET, FM, DIV):
     """Many runs in parallel. MV: (runs, max_moves, 4) [from, to, start, duration]; NS: samples
     per run; OUT: (runs or 1, N_SIGNALS, max samples) when keep else scratch per run; FM gets

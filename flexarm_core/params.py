@@ -14,6 +14,9 @@ DISCRETIZATIONS = ("tustin", "zoh", "foh", "backward_diff", "euler")
 class PlantParams:
     """The true arm: DC motor with gear, massless flexible beam, tip mass.
 
+    The bounds are physical (a 0.1 g tip, a 1 cm beam, ...): they keep every model the
+    one-mode arm of the paper and its numerics finite.
+
     Parameters
     ----------
     tip_mass : float
@@ -38,15 +41,15 @@ class PlantParams:
         Servo-amplifier input range u_max [V].
     """
 
-    tip_mass: float = spec(0.03, unit="kg", doc="true tip mass m", gt=0, le=100)
+    tip_mass: float = spec(0.03, unit="kg", doc="true tip mass m", ge=1e-4, le=100)
     coulomb_friction: float = spec(0.02, unit="N m", doc="Coulomb friction on the motor shaft", ge=0, le=10)
-    stiffness: float = spec(1.585, unit="N m", doc="beam stiffness c = 3EI/L", gt=0, le=1e4)
-    length: float = spec(0.5, unit="m", doc="beam length L", gt=0, le=10)
-    motor_inertia: float = spec(6.87e-5, unit="kg m^2", doc="motor inertia J", gt=0, le=10)
+    stiffness: float = spec(1.585, unit="N m", doc="beam stiffness c = 3EI/L", ge=1e-3, le=1e4)
+    length: float = spec(0.5, unit="m", doc="beam length L", ge=0.01, le=10)
+    motor_inertia: float = spec(6.87e-5, unit="kg m^2", doc="motor inertia J", ge=1e-8, le=10)
     viscous_friction: float = spec(1.041e-3, unit="N m s", doc="viscous friction nu", ge=0, le=10)
-    motor_constant: float = spec(0.21, unit="N m/V", doc="motor constant k", gt=0, le=100)
+    motor_constant: float = spec(0.21, unit="N m/V", doc="motor constant k", ge=1e-4, le=100)
     gear_ratio: float = spec(50.0, unit="-", doc="gear reduction ratio n", ge=1, le=1000)
-    voltage_limit: float = spec(10.0, unit="V", doc="voltage limit u_max", gt=0, le=1000)
+    voltage_limit: float = spec(10.0, unit="V", doc="voltage limit u_max", ge=1e-3, le=1000)
 
     @property
     def flexural_rigidity(self) -> float:
@@ -84,15 +87,17 @@ class ControllerParams:
     discretization : str
         ``control.c2d`` method for both loops: tustin (default), zoh, foh, backward_diff, euler.
     anti_windup : bool
-        Freeze the inner loop's integrators while the voltage saturates and the error pushes
-        further into saturation (off by default: the paper's law).
+        Condition the inner controller on the voltage actually applied (its difference
+        equation is fed the clipped output), so its integrator cannot wind up while the
+        voltage saturates (off by default: the paper's law).
     """
 
-    outer_pole: float = spec(12.0, unit="rad/s", doc="outer loop triple pole a", gt=0, le=2000)
-    inner_pole: float = spec(110.0, unit="rad/s", doc="inner loop quadruple pole p", gt=0, le=5000)
-    design_tip_mass: float = spec(0.03, unit="kg", doc="tip mass assumed by the design", gt=0, le=100)
+    outer_pole: float = spec(12.0, unit="rad/s", doc="outer loop triple pole a", ge=0.01, le=2000)
+    inner_pole: float = spec(110.0, unit="rad/s", doc="inner loop quadruple pole p", ge=0.01, le=5000)
+    design_tip_mass: float = spec(0.03, unit="kg", doc="tip mass assumed by the design", ge=1e-4,
+                                  le=100)
     discretization: str = spec("tustin", doc="c2d method", choices=DISCRETIZATIONS)
-    anti_windup: bool = spec(False, doc="clamp the inner integrators while saturated")
+    anti_windup: bool = spec(False, doc="condition the inner controller on the clipped voltage")
 
     def design_w2(self, plant: PlantParams) -> float:
         """omega_0^2 assumed by the design, c / (m_design L^2) [rad^2/s^2]."""

@@ -10,7 +10,7 @@ from fastapi.responses import JSONResponse, Response
 
 from flexarm_core import ScenarioError
 
-from ..jobs import JobLimit, expand
+from ..jobs import JobLimitError, expand
 from ..payloads import dumps
 from ..schemas import BatchCreated, BatchRequest, BatchStatus, to_scenario
 from .common import check_limits, off_loop, settings_of
@@ -39,7 +39,7 @@ async def create(request: Request, body: BatchRequest) -> Any:
     params, scenarios = await off_loop(request, build)
     try:
         job = request.app.state.jobs.submit(body.mode, sweep, params, scenarios)
-    except JobLimit as e:
+    except JobLimitError as e:
         return JSONResponse({"detail": str(e), "field": None}, status_code=429,
                             headers={"retry-after": "5"})
     return {"id": job.id, "total": job.total}

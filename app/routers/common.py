@@ -39,4 +39,5 @@ async def off_loop(request_or_app: Any, fn: Callable[..., T], *args: Any) -> T:
 
 
 def settings_of(request: Request) -> Settings:
-    return request.app.state.settings  # type: ignore[no-any-return]
+    settings: Settings = request.app.state.settings
+    return settings

@@ -38,7 +38,7 @@ class Stream:
         self.task: asyncio.Task[None] | None = None
         self.send_lock = asyncio.Lock()
         self.closed = False
-        self.last_id: str | None = None
+        self.last_id: str | int | None = None
 
     async def send(self, data: bytes) -> None:
         if self.closed:

@@ -56,6 +56,11 @@ def test_errors_name_the_field(data, field):
     assert str(e.value).startswith(field)
 
 
+def test_degenerate_physics_is_refused():
+    with pytest.raises(ScenarioError, match=r"^plant\.tip_mass"):
+        Scenario.from_dict({"plant": {"tip_mass": 5e-324}})
+
+
 def test_replace_validates_the_changed_field():
     with pytest.raises(ScenarioError, match=r"^plant\.tip_mass"):
         Scenario().replace(**{"plant.tip_mass": -1.0})

@@ -149,8 +149,10 @@ def test_anti_windup_helps_when_saturating():
     base = {"plant.voltage_limit": 0.4, "reference.moves.0.duration": 0.5, "duration": 4.0}
     plain = simulate(Scenario().replace(**base))
     aw = simulate(Scenario().replace(**base, **{"controller.anti_windup": True}))
-    assert plain.metrics["saturated_fraction"] > 0.05
-    assert aw.metrics["overshoot"] < plain.metrics["overshoot"]
+    # the paper's law winds up: the tip overshoots by half the move; conditioned, it does not
+    assert plain.metrics["saturated_fraction"] > 0.5 and plain.metrics["overshoot"] > 20
+    assert aw.metrics["overshoot"] < 1.0 and aw.metrics["settling_time"] is not None
+    assert aw.metrics["saturated_fraction"] < 0.3
 
 
 def test_batch_equals_single_runs():

@@ -1,0 +1,206 @@
+"""WS /api/v1/stream against uvicorn on a loopback port, with a real websocket client."""
+
+import asyncio
+import json
+import time
+
+import httpx
+import numpy as np
+import pytest
+import websockets
+
+from flexarm_core import SIGNALS
+
+
+async def collect(ws, run_id, timeout=30.0):
+    """Frames of one run until done/error (frames of other ids are returned too)."""
+    frames = []
+    async with asyncio.timeout(timeout):
+        while True:
+            m = json.loads(await ws.recv())
+            frames.append(m)
+            if m.get("id") == run_id and m["type"] in ("done", "error"):
+                return frames
+
+
+def assemble(frames, run_id):
+    chunks = [f for f in frames if f["type"] == "chunk" and f["id"] == run_id]
+    out = {name: [] for name in SIGNALS}
+    expect = 0
+    for c in chunks:
+        assert c["offset"] == expect
+        for name in SIGNALS:
+            out[name].extend(c[name])
+        expect += len(c["t"])
+    return {k: np.array(v, dtype=float) for k, v in out.items()}, len(chunks)
+
+
+def run(coro):
+    return asyncio.run(coro)
+
+
+def test_stream_equals_simulate(server):
+    scenario = {
+        "plant": {"tip_mass": 0.05, "coulomb_friction": 0.04},
+        "sensors": {"torque_noise": 0.001, "seed": 5},
+    }
+
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream?tab=t1") as ws:
+            await ws.send(json.dumps({"type": "run", "id": "a", "scenario": scenario, "pace": "fast"}))
+            return await collect(ws, "a")
+
+    frames = run(go())
+    assert frames[0]["type"] == "started" and frames[0]["n"] == 1501
+    assert frames[0]["design"]["outer"]["den"] == [1.0, 36.0]
+    streamed, n_chunks = assemble(frames, "a")
+    assert n_chunks >= 10  # small enough that plots fill as chunks arrive
+    ref = httpx.post(f"{server.url}/api/v1/simulate", json=scenario, timeout=30).json()
+    for name in SIGNALS:
+        np.testing.assert_array_equal(streamed[name], np.array(ref[name]))
+    assert frames[-1]["type"] == "done" and frames[-1]["metrics"] == ref["metrics"]
+
+
+def test_latest_run_wins(server):
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
+            # a realtime run takes 3 s; a second run must cut it short and win
+            await ws.send(json.dumps({"type": "run", "id": "slow", "scenario": {}, "pace": "realtime"}))
+            await asyncio.sleep(0.3)
+            await ws.send(json.dumps({"type": "run", "id": "new", "scenario": {"duration": 1.0}}))
+            t0 = time.monotonic()
+            frames = await collect(ws, "new", timeout=10)
+            return frames, time.monotonic() - t0
+
+    frames, elapsed = run(go())
+    assert elapsed < 2.0
+    assert not any(f["id"] == "slow" and f["type"] == "done" for f in frames)
+    after_new = frames[next(i for i, f in enumerate(frames) if f["id"] == "new") :]
+    assert all(f["id"] == "new" for f in after_new)  # nothing of the old run after the new one
+    streamed, _ = assemble(frames, "new")
+    assert streamed["t"].size == 501
+
+
+def test_realtime_pace_takes_the_simulated_time(server):
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
+            t0 = time.monotonic()
+            await ws.send(
+                json.dumps({"type": "run", "id": "rt", "scenario": {"duration": 1.5}, "pace": "realtime"})
+            )
+            frames = await collect(ws, "rt")
+            return frames, time.monotonic() - t0
+
+    frames, elapsed = run(go())
+    assert frames[-1]["type"] == "done"
+    assert 1.4 < elapsed < 2.5
+
+
+def test_cancel_stops_a_run(server):
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
+            await ws.send(json.dumps({"type": "run", "id": "c", "scenario": {}, "pace": "realtime"}))
+            await asyncio.sleep(0.3)
+            await ws.send(json.dumps({"type": "cancel"}))
+            frames = []
+            async with asyncio.timeout(5):
+                while True:
+                    m = json.loads(await ws.recv())
+                    frames.append(m)
+                    if m["type"] == "cancelled":
+                        break
+            # nothing more arrives for the cancelled run
+            with pytest.raises(TimeoutError):
+                async with asyncio.timeout(0.5):
+                    await ws.recv()
+            return frames
+
+    frames = run(go())
+    assert not any(f["type"] == "done" for f in frames)
+
+
+@pytest.mark.parametrize(
+    "frame,field",
+    [
+        ("garbage", "frame"),
+        ("[1, 2]", "frame"),
+        ('{"type": "explode"}', "type"),
+        ('{"type": "run", "id": "x", "scenario": {"plant": {"tip_mass": -1}}}', "scenario.plant.tip_mass"),
+        ('{"type": "run", "id": "x", "scenario": {"duration": 1e9}}', "scenario.duration"),
+        (
+            '{"type": "run", "id": "x", "scenario": {"plant": {"tip_mass": "heavy"}}}',
+            "scenario.plant.tip_mass",
+        ),
+        ('{"type": "run", "id": "x", "scenario": 7}', "scenario.scenario"),
+        ('{"type": "run", "id": "x", "pace": "warp"}', "pace"),
+        ('{"type": "run", "id": {"a": 1}}', "id"),
+        ("[" * 5000 + "]" * 5000, "frame"),
+    ],
+)
+def test_garbage_frames_get_error_frames_and_the_socket_lives(server, frame, field):
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
+            await ws.send(frame)
+            async with asyncio.timeout(10):
+                err = json.loads(await ws.recv())
+            await ws.send(json.dumps({"type": "run", "id": "ok", "scenario": {"duration": 0.2}}))
+            frames = await collect(ws, "ok")
+            return err, frames
+
+    err, frames = run(go())
+    assert err["type"] == "error"
+    assert err["field"] == field or (field == "scenario.scenario" and err["field"].startswith("scenario"))
+    assert frames[-1]["type"] == "done"
+
+
+def test_binary_garbage_and_oversized_frames(server):
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream", max_size=None) as ws:
+            await ws.send(b"\xff\xfe\xfd")
+            e1 = json.loads(await ws.recv())
+            try:
+                await ws.send("x" * (2 << 20))  # over the 1 MiB frame limit: the server closes
+                await asyncio.wait_for(ws.recv(), 5)
+            except websockets.ConnectionClosed as e:
+                return e1, e.rcvd.code if e.rcvd else None
+            return e1, None
+
+    e1, code = run(go())
+    assert e1["type"] == "error" and e1["field"] == "frame"
+    assert code == 1009  # message too big
+    assert httpx.get(f"{server.url}/healthz").json()["status"] == "ok"
+
+
+def test_disconnect_mid_stream_leaves_nothing_running(server):
+    async def go():
+        for _ in range(5):
+            ws = await websockets.connect(f"{server.ws_url}/api/v1/stream")
+            await ws.send(json.dumps({"type": "run", "id": "d", "scenario": {}, "pace": "realtime"}))
+            await asyncio.sleep(0.1)
+            await ws.close()
+
+    run(go())
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        if httpx.get(f"{server.url}/healthz").json()["streams"] == 0:
+            break
+        time.sleep(0.05)
+    assert httpx.get(f"{server.url}/healthz").json()["streams"] == 0
+    loop = server.app.state.loop
+    assert asyncio.run_coroutine_threadsafe(_stream_tasks(), loop).result(5) == 0
+
+
+async def _stream_tasks():
+    return sum(1 for t in asyncio.all_tasks() if "Stream.run" in repr(t.get_coro()))
+
+
+def test_bad_tab_id_is_refused(server):
+    async def go():
+        try:
+            async with websockets.connect(f"{server.ws_url}/api/v1/stream?tab=../../x") as ws:
+                await ws.recv()
+        except (websockets.InvalidStatus, websockets.ConnectionClosed) as e:
+            return e
+        return None
+
+    assert run(go()) is not None
