@@ -64,14 +64,14 @@ def test_progress_and_cancel(client):
     r = client.post(
         "/api/v1/batch",
         json={
-            "base": {"duration": 20.0},
-            "sweep": {"plant.tip_mass": [0.01 + i * 1e-5 for i in range(20000)]},
+            "base": {"duration": 40.0},
+            "sweep": {"plant.tip_mass": [0.01 + i * 1e-5 for i in range(10000)]},
         },
     )
     jid = r.json()["id"]
     time.sleep(0.3)
     mid = client.get(f"/api/v1/batch/{jid}").json()
-    assert mid["status"] == "running" and mid["total"] == 20000
+    assert mid["status"] == "running" and mid["total"] == 10000
     d = client.delete(f"/api/v1/batch/{jid}").json()
     assert d["status"] == "cancelled"
     after = client.get(f"/api/v1/batch/{jid}").json()
@@ -88,7 +88,7 @@ def test_unknown_job_is_404(client):
 
 
 def test_too_many_running_jobs_is_429(client):
-    body = {"base": {"duration": 20.0}, "sweep": {"plant.tip_mass": [0.01 + i * 1e-5 for i in range(20000)]}}
+    body = {"base": {"duration": 40.0}, "sweep": {"plant.tip_mass": [0.01 + i * 1e-5 for i in range(10000)]}}
     ids = []
     try:
         for _ in range(2):

@@ -78,7 +78,7 @@ def test_deeply_nested_json_is_refused(client):
     [
         ({"sweep": {"plant.tip_mass": [0.03, -1.0]}}, "sweep.plant.tip_mass"),
         ({"sweep": {"plant.colour": [1, 2]}}, "sweep.plant.colour"),
-        ({"sweep": {"plant.tip_mass": list(range(1, 20002))}}, "sweep"),
+        ({"sweep": {"plant.tip_mass": list(range(1, 10002))}}, "sweep"),
         ({"sweep": {"plant.tip_mass": [0.1] * 200, "controller.outer_pole": [1.0] * 200}}, "sweep"),
         ({"sweep": {"plant.tip_mass": [0.1, 0.2], "controller.outer_pole": [1.0]}, "mode": "zip"}, "sweep"),
         ({"sweep": {}}, "sweep"),
