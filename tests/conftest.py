@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import socket
 import threading
 import time
@@ -18,8 +17,7 @@ from fastapi.testclient import TestClient
 from app.main import create_app
 from app.settings import Settings
 
-# TODO(remove when app/viewer.py lands): the viewer is being written in parallel
-WITH_VIEWER = importlib.util.find_spec("app.viewer") is not None
+WITH_VIEWER = True  # every test app carries the 3D viewer, as the real one does
 
 
 def free_port() -> int:
