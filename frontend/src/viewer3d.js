@@ -1,0 +1,111 @@
+// The 3D view (viser client in a same-origin iframe) and its frame-rate cap.
+//
+// A same-origin iframe shares the page's main thread. On a machine without a GPU (software
+// WebGL: SwiftShader, llvmpipe) the viser render loop then costs 100+ ms per frame and the plots
+// starve. The page can cap the frame's requestAnimationFrame: the 3D arm still follows the server
+// (its state arrives over viser's websocket), it is only drawn less often.
+
+/** Frame interval [ms] for a mode: 0 = uncapped. `busy` = a run is being computed / streamed. */
+export function frameInterval(mode, { software = false, busy = false } = {}) {
+  switch (mode) {
+    case 'full':
+      return 0;
+    case 'capped':
+      return busy ? 250 : 1000 / 15;
+    case 'paused':
+      return 1000;
+    case 'auto':
+    default:
+      // software WebGL blocks the main thread ~90 ms a frame here: 5 fps, none while a run
+      // is being computed and streamed (the plots come first)
+      if (!software) return 0;
+      return busy ? 1000 : 200;
+  }
+}
+
+/** Whether a WebGL renderer string names a software rasteriser. */
+export function isSoftwareRenderer(renderer) {
+  return /swiftshader|llvmpipe|softpipe|software|microsoft basic render/i.test(String(renderer ?? ''));
+}
+
+/** The page's WebGL renderer (one throwaway context), or null without WebGL. */
+export function detectRenderer(doc = document) {
+  try {
+    const c = doc.createElement('canvas');
+    const gl = c.getContext('webgl2') || c.getContext('webgl');
+    if (!gl) return null;
+    const ext = gl.getExtension('WEBGL_debug_renderer_info');
+    const r = ext ? gl.getParameter(ext.UNMASKED_RENDERER_WEBGL) : gl.getParameter(gl.RENDERER);
+    gl.getExtension('WEBGL_lose_context')?.loseContext();
+    return String(r);
+  } catch {
+    return null;
+  }
+}
+
+/**
+ * Wraps the frame window's requestAnimationFrame so that callbacks run at most every
+ * `interval` ms (0: untouched). Works on whatever the frame asks after installation.
+ */
+export class FrameCap {
+  constructor() {
+    this.interval = 0;
+    this.win = null;
+    this.frames = 0; // callbacks run, and their total time [ms] (diagnostics)
+    this.frameMs = 0;
+  }
+
+  install(win) {
+    let orig, origCancel;
+    try {
+      if (!win || win.__flexarmFrameCap) return;
+      orig = win.requestAnimationFrame.bind(win);
+      origCancel = win.cancelAnimationFrame.bind(win);
+    } catch {
+      return; // not same-origin
+    }
+    this.win = win;
+    const cap = this;
+    let last = 0;
+    let nextId = 1e9; // far from the browser's own ids
+    const handles = new Map(); // our id -> {raf} | {timer}
+    win.requestAnimationFrame = (cb) => {
+      const id = nextId++;
+      const run = (ts) => {
+        handles.delete(id);
+        const t0 = win.performance.now();
+        last = t0;
+        try {
+          cb(ts);
+        } finally {
+          const dt = win.performance.now() - t0;
+          cap.frames++;
+          cap.frameMs += dt;
+        }
+      };
+      const wait = cap.interval > 0 ? cap.interval - (win.performance.now() - last) : 0;
+      if (wait <= 1) {
+        handles.set(id, { raf: orig(run) });
+      } else {
+        handles.set(id, {
+          timer: win.setTimeout(() => {
+            handles.set(id, { raf: orig(run) });
+          }, wait),
+        });
+      }
+      return id;
+    };
+    win.cancelAnimationFrame = (id) => {
+      const h = handles.get(id);
+      if (!h) return origCancel(id);
+      if (h.raf) origCancel(h.raf);
+      if (h.timer) win.clearTimeout(h.timer);
+      handles.delete(id);
+    };
+    win.__flexarmFrameCap = this;
+  }
+
+  set(interval) {
+    this.interval = interval;
+  }
+}
