@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+
+# OpenBLAS's thread pool turns the tiny (<= 8x8) solves of every controller design (c2d in
+# python-control -> scipy.linalg.solve) into waits for its worker threads whenever the cores are
+# busy, as under a class's load: a 4x4 solve took 1.1 ms instead of 49 us with both cores of the
+# 2-core lab machine busy (up to 8 ms under benchmarks/load_class.py). The server has threads of
+# its own. One BLAS thread per caller; read when numpy and scipy load, which is after this (every
+# command imports them lazily). An explicit setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="GPI control lab for a single-link flexible arm.")
@@ -50,7 +59,8 @@ def serve(
     typer.echo(f"flexarm dashboard on http://{settings.host}:{settings.port}", err=True)
     # one worker: the 3D viewer and the jobs live in this process
     uvicorn.run(application, host=settings.host, port=settings.port, log_level=log_level,
-                ws_max_size=settings.ws_max_message, timeout_graceful_shutdown=5)
+                ws_max_size=settings.ws_max_message, ws_per_message_deflate=settings.ws_deflate,
+                timeout_graceful_shutdown=5)
 
 
 @app.command()

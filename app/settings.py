@@ -24,6 +24,12 @@ class Settings(BaseSettings):
     max_streams: int = Field(256, ge=1, description="websocket streams open at once")
     ws_send_timeout: float = Field(10.0, gt=0, description="a client that does not read is dropped [s]")
     ws_max_message: int = Field(1 << 20, ge=1024, description="largest websocket frame [bytes]")
+    # permessage-deflate runs on the event loop: 3-5 ms of it per 3-s run (200 KB of JSON). A
+    # class of 30 dragging sliders on 2 cores (benchmarks/load_class.py) then completes 31 of 9000
+    # runs (p95 500 ms) instead of thousands (p95 ~100 ms); it also re-compressed viser's zstd
+    # frames through the /viser/ bridge for nothing. Off by default: 2.6x more bytes on the LAN
+    # (~50 MB/s for that class), far less CPU. Turn it on for a slow network.
+    ws_deflate: bool = Field(False, description="compress websocket frames (permessage-deflate)")
     viser_port: int = Field(0, ge=0, le=65535, description="loopback port of viser (0: any free)")
     cors_origins: list[str] = Field(default_factory=list, description="CORS origins (none by default)")
     simulate_workers: int = Field(8, ge=1, le=64, description="threads running simulations")

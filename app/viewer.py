@@ -49,6 +49,8 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 
 from flexarm_core import beam_shape
 
+from .origin import origin_allowed
+
 __all__ = ["TAB_PATTERN", "ArmViewer"]
 
 TAB_PATTERN = r"^[A-Za-z0-9_-]{1,64}$"
@@ -58,7 +60,6 @@ _UPSTREAM_PREFIX = "/flexarm-tab/"
 _UPSTREAM_PATH_RE = re.compile(r"^/flexarm-tab/([A-Za-z0-9_-]{1,64})$")
 # host, IPv4, [IPv6] with an optional port: anything else in Host is refused, never echoed
 _HOST_RE = re.compile(r"^(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)(:[0-9]{1,5})?$")
-_LOOPBACK_NAMES = {"localhost", "127.0.0.1", "[::1]", "::1"}
 
 # scene geometry [m]
 _ARM_Z = 0.03  # beam plane above the table top
@@ -747,20 +748,8 @@ class ArmViewer:
 
     @staticmethod
     def _origin_ok(websocket: WebSocket) -> bool:
-        """Refuse cross-site pages (websocket hijacking): Origin, when sent, must name the same
-        host as Host, or both must be loopback (e.g. a dev server proxying to us)."""
-        origin = websocket.headers.get("origin")
-        if not origin:
-            return True
-        o = urllib.parse.urlsplit(origin).netloc.lower()
-        h = websocket.headers.get("host", "").lower()
-        if o == h:
-            return True
-
-        def name(netloc: str) -> str:
-            return netloc.rsplit(":", 1)[0] if not netloc.endswith("]") else netloc
-
-        return name(o) in _LOOPBACK_NAMES and name(h) in _LOOPBACK_NAMES
+        """Refuse cross-site pages (websocket hijacking)."""
+        return origin_allowed(websocket.headers)
 
     async def _bridge(self, websocket: WebSocket, tab: str) -> None:
         """Pump bytes between the browser and the loopback viser for one tab."""

@@ -9,6 +9,7 @@ import re
 import uuid
 from typing import Any
 
+import numpy as np
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
@@ -17,6 +18,7 @@ from flexarm_core import ScenarioError
 
 from ..errors import validation_payload
 from ..limits import json_depth_exceeds
+from ..origin import origin_allowed
 from ..payloads import dumps, encode_stream
 from ..schemas import ScenarioModel, to_scenario
 from ..settings import Settings
@@ -39,19 +41,37 @@ class Stream:
         self.send_lock = asyncio.Lock()
         self.closed = False
         self.last_id: str | int | None = None
+        self.receiver: asyncio.Task[Any] | None = None  # the connection's receive loop
+        self.dropped = False
 
     async def send(self, data: bytes) -> None:
         if self.closed:
             return
         async with self.send_lock:
             try:
-                await asyncio.wait_for(self.ws.send_text(data.decode()),
-                                       timeout=self.settings.ws_send_timeout)
+                # asyncio.timeout, not wait_for: wait_for (3.11) wraps the send in a new task
+                # that runs one loop iteration later, for each of a run's ~18 frames; under a
+                # class of 30 that doubled request-to-done (p95 190 -> 90 ms, load_class.py)
+                async with asyncio.timeout(self.settings.ws_send_timeout):
+                    await self.ws.send_text(data.decode())
             except (TimeoutError, RuntimeError, WebSocketDisconnect, OSError):
                 # a client that does not read (or is gone) is dropped, not buffered for
                 self.closed = True
                 with contextlib.suppress(Exception):
-                    await self.ws.close(code=1008)
+                    # bounded: with the write buffer full the close frame cannot get out either
+                    # (uvicorn's send waits for the buffer to drain, which it never does)
+                    async with asyncio.timeout(1.0):
+                        await self.ws.close(code=1008)
+                self.drop()
+
+    def drop(self) -> None:
+        """End the receive loop, which would otherwise wait for a frame from the dropped client
+        forever (holding the run's frames and the stream slot): the handler returns and uvicorn
+        closes the transport."""
+        r = self.receiver
+        if r is not None and r is not asyncio.current_task() and not r.done():
+            self.dropped = True
+            r.cancel()
 
     async def error(self, run_id: Any, detail: str, field: str | None = None) -> None:
         await self.send(dumps({"type": "error", "id": run_id, "detail": detail, "field": field}))
@@ -106,6 +126,21 @@ class Stream:
         else:
             await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
 
+    def play(self, viewer: Any, result: Any, sc: Any) -> None:
+        """The run on this tab's 3D arm. A diverged run ends in NaN (the simulator stops past
+        1e6 rad) and the viewer refuses non-finite samples: play the finite part. The 3D view is
+        a side show: whatever it refuses, the run's frames and its done still go out."""
+        series = (result.t, result.theta_m, result.theta_t, result.theta_t_ref)
+        finite = np.logical_and.reduce([np.isfinite(a) for a in series])
+        n = len(finite) if finite.all() else int(np.argmin(finite))
+        if n == 0:
+            return
+        try:
+            viewer.play(self.tab, *(a[:n] for a in series), tip_mass=sc.plant.tip_mass,
+                        length=sc.plant.length)
+        except ValueError as e:
+            log.warning("3D view: run not played: %s", e)
+
     async def run(self, run_id: Any, scenario: Any, pace: str) -> None:
         try:
             try:
@@ -124,8 +159,7 @@ class Stream:
             await self.send(frames[0])
             viewer = getattr(self.ws.app.state, "viewer", None)
             if viewer is not None:
-                viewer.play(self.tab, result.t, result.theta_m, result.theta_t,
-                            result.theta_t_ref, tip_mass=sc.plant.tip_mass, length=sc.plant.length)
+                self.play(viewer, result, sc)
             t0 = loop.time()
             chunk = self.settings.stream_chunk
             n = result.signals.shape[1]
@@ -154,6 +188,9 @@ async def stream(ws: WebSocket) -> None:
     st = ws.app.state
     settings: Settings = st.settings
     tab = ws.query_params.get("tab") or uuid.uuid4().hex
+    if not origin_allowed(ws.headers, settings.cors_origins):
+        await ws.close(code=1008, reason="origin: cross-site pages may not open streams")
+        return
     if not TAB_RE.match(tab):
         await ws.close(code=1008, reason="tab: 1-64 characters A-Z a-z 0-9 _ -")
         return
@@ -163,6 +200,7 @@ async def stream(ws: WebSocket) -> None:
     await ws.accept()
     st.streams += 1
     s = Stream(ws, tab, settings)
+    s.receiver = asyncio.current_task()
     try:
         while not s.closed:
             msg = await ws.receive()
@@ -179,6 +217,11 @@ async def stream(ws: WebSocket) -> None:
             await s.handle(text)
     except WebSocketDisconnect:
         pass
+    except asyncio.CancelledError:
+        me = asyncio.current_task()
+        # our own cancel from drop() ends the connection quietly; any other one propagates
+        if not s.dropped or me is None or me.uncancel() > 0:
+            raise
     finally:
         s.closed = True
         await s.cancel()

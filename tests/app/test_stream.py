@@ -204,3 +204,17 @@ def test_bad_tab_id_is_refused(server):
         return None
 
     assert run(go()) is not None
+
+
+def test_cross_site_pages_cannot_open_streams(server):
+    async def go(origin):
+        try:
+            async with websockets.connect(f"{server.ws_url}/api/v1/stream",
+                                          additional_headers={"Origin": origin}) as ws:
+                await ws.send(json.dumps({"type": "run", "id": "x", "scenario": {"duration": 0.2}}))
+                return (await collect(ws, "x"))[-1]["type"]
+        except (websockets.InvalidStatus, websockets.ConnectionClosed):
+            return "refused"
+
+    assert run(go("http://evil.example")) == "refused"
+    assert run(go(server.url)) == "done"  # the dashboard's own origin

@@ -1,5 +1,5 @@
-"""Fixtures for the dashboard's browser tests: the real server (session), Debian's chromium
-(session), and a fresh page per test that records console errors.
+"""Fixtures for the dashboard's browser tests: the real server (package), Debian's chromium
+(package), and a fresh page per test that records console errors.
 
 In CI (CI=true) a missing browser or an unbuilt frontend fails the tests; locally they skip."""
 
@@ -23,7 +23,7 @@ def _unavailable(reason: str) -> None:
     pytest.skip(reason)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def server_url() -> Iterator[str]:
     if not STATIC_INDEX.exists():
         _unavailable("the dashboard is not built (make frontend / cd frontend && npm run build)")
@@ -33,7 +33,7 @@ def server_url() -> Iterator[str]:
         yield url
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def browser() -> Iterator[Any]:
     try:
         from playwright.sync_api import sync_playwright
