@@ -107,12 +107,14 @@ class JobManager:
         self._lock = threading.Lock()
         self._pool = ThreadPoolExecutor(max_workers=max_running, thread_name_prefix="flexarm-batch")
 
-    def _prune(self) -> None:
+    def _prune(self, make_room: bool = False) -> None:
         now = time.monotonic()
         for jid, job in list(self._jobs.items()):
             if job.finished_at is not None and now - job.finished_at > self.ttl:
                 del self._jobs[jid]
-        # over capacity: forget the oldest finished jobs first
+        if not make_room:  # a poll never evicts a result before its time
+            return
+        # a new job and no room: forget the oldest finished jobs first
         finished = sorted((j for j in self._jobs.values() if j.finished_at is not None),
                           key=lambda j: j.finished_at or 0.0)
         while len(self._jobs) >= self.max_stored and finished:
@@ -121,7 +123,7 @@ class JobManager:
     def submit(self, mode: str, sweep: dict[str, list[Any]], params: list[dict[str, Any]],
                scenarios: list[Scenario]) -> Job:
         with self._lock:
-            self._prune()
+            self._prune(make_room=True)
             running = sum(1 for j in self._jobs.values() if j.status == "running")
             if running >= self.max_running or len(self._jobs) >= self.max_stored:
                 raise JobLimitError(f"{running} jobs running, {len(self._jobs)} kept; try again later")

@@ -59,7 +59,11 @@ def check_number(path: str, value: Any, meta: Any, *, integer: bool = False) -> 
         raise ScenarioError(path, f"must be {kind}, got {type(value).__name__} {value!r}")
     if integer and not (isinstance(value, int) or float(value).is_integer()):
         raise ScenarioError(path, f"must be an integer, got {value!r}")
-    if not math.isfinite(value):
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        raise ScenarioError(path, "out of range: an integer too large for a float") from None
+    if not finite:
         raise ScenarioError(path, f"must be finite, got {value!r}")
     ok = True
     if meta.get("gt") is not None and not value > meta["gt"]:

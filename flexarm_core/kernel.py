@@ -244,7 +244,15 @@ def step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp):
             hi_s = rem
             w_lo = x[1]
             w_hi = xe[1]
-            s_ = rem * w_lo / (w_lo - w_hi) if w_lo != w_hi else rem
+            if w_lo == 0.0:
+                # starting from rest (a breakaway or reversal just now): the bracket's low end
+                # must be where the velocity already has the mode's sign, a hair later
+                eps = 1e-9 * rem
+                _propagate(M, bvec, eps, tin, x, tmp)
+                if tmp[1] * mode > 0.0:
+                    lo_s = eps
+                    w_lo = tmp[1]
+            s_ = lo_s + (rem - lo_s) * w_lo / (w_lo - w_hi) if w_lo != w_hi else rem
             for _ in range(60):
                 _propagate(M, bvec, s_, tin, x, tmp)
                 w = tmp[1]
@@ -336,7 +344,8 @@ def run_loop(
         thm_ref_dd = r[2] + r[4] / w2d
         uc_ff = (thm_ref_dd + B * thm_ref_d) / A
         gam = c * (x[0] - x[2])
-        thm_meas = x[0] if res <= 0.0 else round(x[0] / res) * res
+        # in floating point: an integer rounding would overflow for a tiny resolution
+        thm_meas = x[0] if res <= 0.0 else np.floor(x[0] / res + 0.5) * res
         gam_meas = gam + noise[k] if has_noise else gam
         tht_hat = thm_meas - gam_meas / c
         e_o = r[0] - tht_hat
@@ -403,6 +412,16 @@ def run_loop(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def metrics_move(mv):
+    """Index of the move the overshoot and settling time judge: the last one that moves (a
+    trailing hold waypoint would leave nothing to settle)."""
+    for i in range(mv.shape[0] - 1, -1, -1):
+        if mv[i, 1] != mv[i, 0]:
+            return i
+    return mv.shape[0] - 1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def compute_metrics(out, move_from, move_to, move_start, umax, metrics):
     """SPEC 4 metrics of one run's signals into metrics (NaN where undefined)."""
     N = out.shape[1]
@@ -432,7 +451,7 @@ def compute_metrics(out, move_from, move_to, move_start, umax, metrics):
     if n_ok == N:
         metrics[M_FINAL_ERROR] = abs(out[S_ERROR, N - 1])
     metrics[M_PEAK_VOLTAGE] = peak_u
-    metrics[M_SATURATED] = nsat / N
+    metrics[M_SATURATED] = nsat / n_ok
     metrics[M_PEAK_TORQUE] = peak_g
     move = move_to - move_from
     if move == 0.0:
@@ -452,6 +471,8 @@ def compute_metrics(out, move_from, move_to, move_start, umax, metrics):
         exc = max(exc, sgn * dev)
         if abs(dev) > band:
             last_out = k
+    if k0 < 0:  # the last move starts after the run ends: nothing to judge
+        return
     metrics[M_OVERSHOOT] = max(0.0, exc) / abs(move) * 100.0
     if k0 >= 0 and n_ok == N and last_out < N - 1:
         if last_out < 0:
@@ -508,7 +529,8 @@ def run_batch(P, BO, AO, BI, AI, MV, NMV, NS, noise_std, seeds, keep, OUT, MET, 
         DIV[i] = run_loop(P[i], BO[i], AO[i], BI[i], AI[i], mv[:, 0].copy(), mv[:, 1].copy(),
                           mv[:, 2].copy(), mv[:, 3].copy(), noise, np.empty(0), out)
         met = np.empty(N_METRICS)
-        compute_metrics(out, mv[nm - 1, 0], mv[nm - 1, 1], mv[nm - 1, 2], P[i, 8], met)
+        j = metrics_move(mv)
+        compute_metrics(out, mv[j, 0], mv[j, 1], mv[j, 2], P[i, 8], met)
         MET[i, :] = met
         FM[i] = sampled_loop_matrix(P[i], BO[i], AO[i], BI[i], AI[i])
     return nmax

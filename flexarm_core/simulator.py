@@ -122,7 +122,8 @@ def simulate(scenario: Scenario | dict[str, Any] | None = None) -> SimulationRes
     mvc = [np.ascontiguousarray(mv[:, j]) for j in range(4)]
     diverged = K.run_loop(p, bo, ao, bi, ai, *mvc, noise, np.empty(0), out)
     met = np.empty(K.N_METRICS)
-    K.compute_metrics(out, mv[-1, 0], mv[-1, 1], mv[-1, 2], p[8], met)
+    j = K.metrics_move(mv)
+    K.compute_metrics(out, mv[j, 0], mv[j, 1], mv[j, 2], p[8], met)
     srad = float(spectral_radius(K.sampled_loop_matrix(p, bo, ao, bi, ai)))
     return SimulationResult(sc, out, metrics_dict(met, srad, diverged))
 

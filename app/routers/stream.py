@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import contextlib
 import logging
 import re
@@ -22,7 +23,7 @@ from ..origin import origin_allowed
 from ..payloads import dumps, encode_stream
 from ..schemas import ScenarioModel, to_scenario
 from ..settings import Settings
-from .common import check_limits, off_loop
+from .common import check_limits
 
 router = APIRouter(tags=["stream"])
 log = logging.getLogger("flexarm.stream")
@@ -41,6 +42,7 @@ class Stream:
         self.send_lock = asyncio.Lock()
         self.closed = False
         self.last_id: str | int | None = None
+        self.inflight: concurrent.futures.Future[Any] | None = None  # this socket's simulation
         self.receiver: asyncio.Task[Any] | None = None  # the connection's receive loop
         self.dropped = False
 
@@ -148,13 +150,21 @@ class Stream:
                 sc = check_limits(to_scenario(model), self.settings)
             except ValidationError as e:
                 p = validation_payload(list(e.errors()))
-                await self.error(run_id, f"scenario.{p['detail']}", f"scenario.{p['field']}")
+                fld = "scenario" if p["field"] == "body" else f"scenario.{p['field']}"
+                msg = p["errors"][0]["message"] if p["errors"] else "invalid"
+                await self.error(run_id, f"{fld}: {msg}", fld)
                 return
             except ScenarioError as e:
                 await self.error(run_id, f"scenario.{e.field}: {e.message}", f"scenario.{e.field}")
                 return
-            result, frames = await off_loop(self.ws, encode_stream, sc, run_id,
-                                            self.settings.stream_chunk)
+            # a cancelled run's simulation keeps its worker thread until it returns: wait for
+            # it, so one socket never holds more than one thread of the shared pool
+            if self.inflight is not None and not self.inflight.done():
+                with contextlib.suppress(Exception):
+                    await asyncio.wrap_future(self.inflight)
+            self.inflight = self.ws.app.state.pool.submit(encode_stream, sc, run_id,
+                                                          self.settings.stream_chunk)
+            result, frames = await asyncio.wrap_future(self.inflight)
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
             viewer = getattr(self.ws.app.state, "viewer", None)

@@ -131,7 +131,7 @@ def test_cancel_stops_a_run(server):
             '{"type": "run", "id": "x", "scenario": {"plant": {"tip_mass": "heavy"}}}',
             "scenario.plant.tip_mass",
         ),
-        ('{"type": "run", "id": "x", "scenario": 7}', "scenario.scenario"),
+        ('{"type": "run", "id": "x", "scenario": 7}', "scenario"),
         ('{"type": "run", "id": "x", "pace": "warp"}', "pace"),
         ('{"type": "run", "id": {"a": 1}}', "id"),
         ("[" * 5000 + "]" * 5000, "frame"),
@@ -149,7 +149,7 @@ def test_garbage_frames_get_error_frames_and_the_socket_lives(server, frame, fie
 
     err, frames = run(go())
     assert err["type"] == "error"
-    assert err["field"] == field or (field == "scenario.scenario" and err["field"].startswith("scenario"))
+    assert err["field"] == field
     assert frames[-1]["type"] == "done"
 
 

@@ -58,7 +58,7 @@ def test_non_finite_numbers_are_refused(client, raw, field):
 @pytest.mark.parametrize("raw", [b"{", b"not json", b'{"plant": }', b"\xff\xfe"])
 def test_malformed_json_is_a_400(client, raw):
     r = client.post("/api/v1/simulate", content=raw, headers={"content-type": "application/json"})
-    assert r.status_code in (400, 422) and r.json()["field"] == "body"
+    assert r.status_code == 400 and r.json()["field"] == "body"
 
 
 def test_oversized_body_is_refused(client):
@@ -87,6 +87,7 @@ def test_deeply_nested_json_is_refused(client):
         ({"base": {"plant": {"tip_mass": -1}}, "sweep": {"plant.tip_mass": [0.1]}}, "base.plant.tip_mass"),
         ({"base": {"duration": 100}, "sweep": {"plant.tip_mass": [0.1]}}, "base.duration"),
         ({"sweep": {"duration": [1.0, 100.0]}}, "sweep[1].duration"),
+    ({"sweep": {"plant.tip_mass": [10**400]}}, "sweep.plant.tip_mass"),
     ],
 )
 def test_bad_sweeps_name_the_field(client, body, field):

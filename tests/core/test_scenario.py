@@ -73,3 +73,19 @@ def test_ideal_removes_friction_and_sensor_errors():
     ideal = Scenario().replace(**{"sensors.torque_noise": 0.01}).ideal()
     assert ideal.plant.coulomb_friction == 0.0
     assert ideal.sensors.encoder_resolution == 0.0 and ideal.sensors.torque_noise == 0.0
+
+
+def test_huge_integers_are_out_of_range_not_a_crash():
+    with pytest.raises(ScenarioError) as e:
+        Scenario.from_dict({"plant": {"tip_mass": 10**400}})
+    assert e.value.field == "plant.tip_mass"
+    with pytest.raises(ScenarioError, match=r"^duration"):
+        Scenario().replace(duration=10**400)
+
+
+def test_replace_keeps_the_cross_field_checks():
+    with pytest.raises(ScenarioError, match=r"^reference\.moves\.1\.start"):
+        Scenario.from_dict({"reference": {"moves": [{"start": 0.0}, {"start": 2.0}]}}).replace(
+            **{"reference.moves.1.start": 0.5})
+    with pytest.raises(ScenarioError, match=r"^duration"):
+        Scenario().replace(sample_time=1e-5, duration=600)

@@ -165,3 +165,44 @@ def test_batch_equals_single_runs():
         single = simulate(sc)
         np.testing.assert_array_equal(single.signals, b.signals)
         assert single.metrics == b.metrics == m
+
+
+def test_last_move_metrics_with_several_moves_and_a_hold():
+    moves = [{"to": 1.0, "start": 0.2, "duration": 0.6}, {"to": 0.4, "start": 1.2, "duration": 0.6},
+             {"to": 0.4, "start": 2.0, "duration": 0.5}]  # the last one holds: nothing to judge
+    sc = Scenario.from_dict({"reference": {"moves": moves}, "plant": {"tip_mass": 0.06}, "duration": 5.0})
+    r = simulate(sc)
+    m = r.metrics
+    after = r.t >= 1.2  # the last move that moves: 1.0 -> 0.4 from t = 1.2 s
+    under = max(0.0, np.max(0.4 - r.theta_t[after])) / 0.6 * 100  # beyond the target, downwards
+    assert m["overshoot"] == pytest.approx(under, rel=1e-9) and m["overshoot"] > 1.0
+    outside = np.nonzero(after & (np.abs(r.theta_t - 0.4) > 0.02 * 0.6))[0]
+    assert m["settling_time"] == pytest.approx(r.t[outside[-1] + 1] - 1.2)
+
+
+def test_a_move_after_the_end_has_no_overshoot():
+    sc = Scenario.from_dict({"reference": {"moves": [{"to": 1.0, "start": 5.0, "duration": 1.0}]}})
+    m = simulate(sc).metrics
+    assert m["overshoot"] is None and m["settling_time"] is None and m["max_abs_error"] == 0.0
+
+
+@pytest.mark.parametrize("res", [1e-20, 1e-300])
+def test_a_tiny_encoder_step_is_a_perfect_encoder(res):
+    tiny = simulate(Scenario().replace(**{"sensors.encoder_resolution": res}))
+    perfect = simulate(Scenario().replace(**{"sensors.encoder_resolution": 0.0}))
+    np.testing.assert_allclose(tiny.theta_t, perfect.theta_t, atol=1e-12)
+
+
+def test_breakaway_then_reversal_within_one_sample_matches_the_fine_integrator():
+    # a voltage that barely breaks away and reverses at the sample rate: velocity zeros start
+    # from rest inside a sample
+    t = np.arange(2001) * 0.002
+    pl = PlantParams(coulomb_friction=0.02)
+    u = (0.0955 + 0.002 * np.sin(2 * np.pi * 3 * t)) * np.where((np.arange(t.size) // 3) % 2, 1, -1)
+    r = simulate_open_loop(u, pl)
+    ref = integrate(pl, u, 0.002)
+    assert np.max(np.abs(r.theta_m)) > 5e-7  # it moves (a micro-radian), and it sticks
+    assert np.sum(np.diff(r.theta_m) == 0.0) > 100
+    # at this scale only an exact event treatment agrees: to 1e-12 rad (seen: 1e-17)
+    assert np.max(np.abs(ref[:, 0] - r.theta_m)) < 1e-12
+    assert np.max(np.abs(ref[:, 2] - r.theta_t)) < 1e-12
