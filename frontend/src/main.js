@@ -15,7 +15,7 @@ import { Stream, getTabId, newTabId, isCurrentFrame, streamUrl } from './stream.
 import { TimePlots } from './plots.js';
 import { AnalysisView } from './analysis.js';
 import { RunScheduler } from './scheduler.js';
-import { FrameCap, detectRenderer, frameInterval, isSoftwareRenderer } from './viewer3d.js';
+import { FrameCap, detectRenderer, frameInterval, hideViserChrome, isSoftwareRenderer } from './viewer3d.js';
 
 const $ = (sel, root = document) => root.querySelector(sel);
 const $$ = (sel, root = document) => Array.from(root.querySelectorAll(sel));
@@ -764,7 +764,10 @@ async function boot() {
   viewer.renderer = detectRenderer();
   viewer.software = isSoftwareRenderer(viewer.renderer);
   const frame = $('#viewer');
-  frame.addEventListener('load', () => viewer.cap.install(frame.contentWindow));
+  frame.addEventListener('load', () => {
+    viewer.cap.install(frame.contentWindow);
+    hideViserChrome(frame.contentWindow);
+  });
   $('[name="viewer_rate"]').addEventListener('change', (e) => {
     viewer.mode = e.target.value;
     updateCap();
@@ -778,6 +781,7 @@ async function boot() {
       const w = frame.contentWindow;
       if (w && w.location.pathname.startsWith('/viser')) {
         viewer.cap.install(w);
+        hideViserChrome(w);
         clearInterval(early);
       }
     } catch {

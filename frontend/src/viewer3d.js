@@ -109,3 +109,26 @@ export class FrameCap {
     this.interval = interval;
   }
 }
+
+/**
+ * Hides viser's own chrome in the embedded view: its control sheet (in a narrow frame viser
+ * switches to a mobile layout whose sheet covers the arm) and its notices (e.g. the software
+ * WebGL warning). The scene and its mouse camera controls stay. Same-origin frames only.
+ */
+export function hideViserChrome(win) {
+  try {
+    const doc = win?.document;
+    if (!doc || doc.getElementById('flexarm-embed-style')) return false;
+    const style = doc.createElement('style');
+    style.id = 'flexarm-embed-style';
+    style.textContent = VISER_CHROME_CSS;
+    (doc.head || doc.documentElement).appendChild(style);
+    return true;
+  } catch {
+    return false; // not same-origin
+  }
+}
+
+export const VISER_CHROME_CSS =
+  '#root .mantine-Paper-root, .mantine-Notifications-root, .mantine-Notification-root' +
+  ' { display: none !important; }';

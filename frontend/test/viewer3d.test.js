@@ -1,5 +1,5 @@
 import { describe, it, expect } from 'vitest';
-import { FrameCap, frameInterval, isSoftwareRenderer } from '../src/viewer3d.js';
+import { FrameCap, VISER_CHROME_CSS, frameInterval, hideViserChrome, isSoftwareRenderer } from '../src/viewer3d.js';
 
 describe('3D frame-rate cap', () => {
   it('caps only software WebGL in auto mode', () => {
@@ -52,5 +52,33 @@ describe('3D frame-rate cap', () => {
     const hostile = new Proxy({}, { get() { throw new Error('SecurityError'); } });
     expect(() => cap.install(hostile)).not.toThrow();
     expect(() => cap.install(null)).not.toThrow();
+  });
+});
+
+describe('hideViserChrome', () => {
+  function fakeWindow() {
+    const children = [];
+    const byId = {};
+    const doc = {
+      head: { appendChild: (el) => { children.push(el); byId[el.id] = el; } },
+      createElement: () => ({ id: '', textContent: '' }),
+      getElementById: (id) => byId[id] ?? null,
+    };
+    return { win: { document: doc }, children };
+  }
+
+  it('injects one style that hides the panel and notices', () => {
+    const { win, children } = fakeWindow();
+    expect(hideViserChrome(win)).toBe(true);
+    expect(hideViserChrome(win)).toBe(false); // once per document
+    expect(children).toHaveLength(1);
+    expect(children[0].textContent).toBe(VISER_CHROME_CSS);
+    expect(VISER_CHROME_CSS).toMatch(/mantine-Paper-root/);
+  });
+
+  it('leaves a cross-origin frame alone', () => {
+    const win = {};
+    Object.defineProperty(win, 'document', { get() { throw new Error('SecurityError'); } });
+    expect(hideViserChrome(win)).toBe(false);
   });
 });
