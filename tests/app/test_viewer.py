@@ -488,10 +488,15 @@ def test_start_stop_leaves_nothing_running() -> None:
 
 @pytest.mark.browser
 def test_headless_chromium_renders_each_tabs_arm(live: tuple[ArmViewer, str, int]) -> None:
-    sync_api = pytest.importorskip("playwright.sync_api")
     chromium = "/usr/bin/chromium"
-    if not os.path.exists(chromium):
-        pytest.skip("no /usr/bin/chromium")
+    if os.environ.get("CI", "").lower() in ("1", "true", "yes"):  # in CI the browser must be there
+        import playwright.sync_api as sync_api
+
+        assert os.path.exists(chromium), "no /usr/bin/chromium (CI=true: browser tests must run)"
+    else:
+        sync_api = pytest.importorskip("playwright.sync_api")
+        if not os.path.exists(chromium):
+            pytest.skip("no /usr/bin/chromium")
     viewer, base, port = live
     tab_a, tab_b = new_tab(), new_tab()
     rot = (
