@@ -1,6 +1,6 @@
 """Latency of the API on this machine: /simulate and a websocket run (request to done).
 
-Starts `flexarm serve` on a free loopback port in a subprocess, warms it, then measures p50 and
+Starts `python -m app serve` on a free loopback port in a subprocess, warms it, then measures p50 and
 p95 over many requests, and the share of a /simulate request spent serialising (measured in
 process on the same payload). Prints JSON. Usage: python benchmarks/bench_api.py [--quick]
 """
@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 import statistics
-import subprocess
 import sys
 import time
+from pathlib import Path
 
 import httpx
 import websockets
@@ -21,11 +20,8 @@ import websockets
 from app.payloads import dumps, result_payload
 from flexarm_core import Scenario, simulate
 
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo root, for tests/
+from tests.dashboard.server import running_server
 
 
 def pct(v: list[float], q: float) -> float:
@@ -48,19 +44,7 @@ async def ws_runs(url: str, n: int) -> list[float]:
 
 def main() -> None:
     n = 50 if "--quick" in sys.argv else 300
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "app", "serve", "--port", str(port),
-                             "--log-level", "warning"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"{base}/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
+    with running_server(timeout=90) as base:  # `python -m app serve` on a free loopback port
         sim = []
         with httpx.Client(base_url=base, timeout=30) as c:
             for _ in range(20):
@@ -71,10 +55,7 @@ def main() -> None:
                 r.json()
                 sim.append(time.perf_counter() - t0)
             size = len(r.content)
-        ws = asyncio.run(ws_runs(f"ws://127.0.0.1:{port}/api/v1/stream", n))
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
+        ws = asyncio.run(ws_runs(base.replace("http://", "ws://") + "/api/v1/stream", n))
     # serialisation share, in process: simulate vs encode the same result
     sc = Scenario()
     simulate(sc)

@@ -65,10 +65,10 @@ class GPIDesign:
 
     def discrete_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(b_outer[2], a_outer[2], b_inner[3], a_inner[3]), normalised to a[0] = 1."""
-        return self._coefficients
+        return self._discrete
 
     @cached_property
-    def _coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _discrete(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return _coefficients(self.outer_d, 2) + _coefficients(self.inner_d, 3)
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -198,11 +198,3 @@ def batch_metrics(scenarios: Sequence[Scenario | dict[str, Any]]) -> list[dict[s
         return []
     _, MET, SRAD, DIV, _ = _run_many(scs, keep=False)
     return [metrics_dict(MET[i], SRAD[i], DIV[i]) for i in range(len(scs))]
-
-
-def iter_chunks(result: SimulationResult, size: int) -> Iterator[tuple[int, dict[str, list[Any]]]]:
-    """(offset, {signal: list}) slices of a result, for streaming."""
-    n = result.signals.shape[1]
-    for off in range(0, n, size):
-        yield off, {name: _clean(result.signals[i, off : off + size])
-                    for i, name in enumerate(SIGNALS)}

@@ -4,14 +4,13 @@ import csv
 import json
 import subprocess
 import sys
-import time
 
 import httpx
 import numpy as np
 
 from flexarm_core import Scenario, simulate
 
-from ..conftest import free_port
+from ..dashboard.server import running_server
 
 
 def cli(*args, timeout=120):
@@ -64,26 +63,6 @@ def test_batch_writes_rows_with_a_progress_bar(tmp_path):
 
 
 def test_serve_starts_and_answers():
-    port = free_port()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "app", "serve", "--port", str(port)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            try:
-                if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
-        else:
-            raise AssertionError("flexarm serve did not start")
-        r = httpx.post(f"http://127.0.0.1:{port}/api/v1/design", json={})
+    with running_server() as url:  # `python -m app serve` on a free port, stopped afterwards
+        r = httpx.post(f"{url}/api/v1/design", json={})
         assert r.json()["outer"]["den"] == [1.0, 36.0]
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
-    assert proc.returncode is not None
