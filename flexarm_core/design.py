@@ -1,14 +1,28 @@
-"""GPI controller design by coefficient matching (paper section 3, equations (18)-(28))."""
+"""GPI controller design by coefficient matching (paper section 3, equations (18)-(28)).
+
+Gains and discrete controllers are closed forms (`discretize`), so a design costs
+microseconds; the python-control transfer functions analysis needs are built lazily, on first
+access, and never on the simulation path.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
+from typing import Any
 
-import control
 import numpy as np
 
+from .discretize import discretize_inner, discretize_outer
 from .params import ControllerParams, PlantParams
+
+__all__ = ["GPIDesign", "design_gpi", "inner_gains", "outer_gains"]
+
+
+def _control() -> Any:
+    import control  # analysis only: the hot path never imports it per design
+
+    return control
 
 
 @dataclass(frozen=True, eq=False)
@@ -17,6 +31,8 @@ class GPIDesign:
 
     Parameters
     ----------
+    a, p : float
+        Outer (triple) and inner (quadruple) closed-loop poles at -a, -p [rad/s].
     w2 : float
         omega_0^2 assumed by the design, c / (m_design L^2) [rad^2/s^2].
     A : float
@@ -28,16 +44,18 @@ class GPIDesign:
     alpha : tuple of float
         (alpha_3 [1/s], alpha_2 [V/rad], alpha_1 [V/(rad s)], alpha_0 [V/(rad s^2)]) of the
         inner loop, poles at -p (x4).
-    outer, inner : control.TransferFunction
-        (theta_m - theta_m*) / (theta_t* - theta_t) = (gamma_1 s + gamma_0) / (s + gamma_2),
-        (u_c - u_c*) / (theta_mr* - theta_m) = (alpha_2 s^2 + alpha_1 s + alpha_0) / (s (s + alpha_3)).
-    theta_m_ff, uc_ff : control.TransferFunction
-        The (improper) feedforwards theta_m* / theta_t* = s^2 / w2 + 1 and
-        u_c* / theta_m* = (s^2 + B s) / A.
-    outer_d, inner_d : control.TransferFunction
-        Both loops discretised at `sample_time` with `method` through ``control.c2d``.
-    bar, motor : control.TransferFunction
-        Design models G_b(s) = w2 / (s^2 + w2) and G_m(s) = A / (s (s + B)).
+    sample_time : float
+        Ts [s].
+    method : str
+        Discretisation, one of DISCRETIZATIONS (``control.c2d``'s meaning).
+
+    Notes
+    -----
+    The python-control objects are properties built on first use (analysis only):
+    ``outer``, ``inner`` (continuous controllers), ``theta_m_ff`` = s^2/w2 + 1,
+    ``uc_ff`` = (s^2 + B s)/A (improper feedforwards), ``outer_d``, ``inner_d`` (the
+    discrete controllers, from the closed-form coefficients the simulator uses, equal to
+    ``control.c2d`` to rounding), ``bar`` = w2/(s^2 + w2) and ``motor`` = A/(s (s + B)).
     """
 
     a: float
@@ -47,14 +65,6 @@ class GPIDesign:
     B: float
     gamma: tuple[float, float, float]
     alpha: tuple[float, float, float, float]
-    outer: control.TransferFunction
-    inner: control.TransferFunction
-    theta_m_ff: control.TransferFunction
-    uc_ff: control.TransferFunction
-    outer_d: control.TransferFunction
-    inner_d: control.TransferFunction
-    bar: control.TransferFunction
-    motor: control.TransferFunction
     sample_time: float
     method: str
 
@@ -64,22 +74,60 @@ class GPIDesign:
         return float(np.sqrt(self.w2))
 
     def discrete_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(b_outer[2], a_outer[2], b_inner[3], a_inner[3]), normalised to a[0] = 1."""
+        """(b_outer[2], a_outer[2], b_inner[3], a_inner[3]), highest power of z first,
+        normalised to a[0] = 1."""
         return self._discrete
 
     @cached_property
     def _discrete(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        return _coefficients(self.outer_d, 2) + _coefficients(self.inner_d, 3)
+        bo, ao = discretize_outer(self.gamma, self.sample_time, self.method)
+        bi, ai = discretize_inner(self.alpha, self.sample_time, self.method)
+        return bo, ao, bi, ai
 
+    @cached_property
+    def outer(self) -> Any:
+        """(theta_m - theta_m*) / (theta_t* - theta_t) = (gamma_1 s + gamma_0) / (s + gamma_2)."""
+        g2, g1, g0 = self.gamma
+        return _control().tf([g1, g0], [1.0, g2])
 
-def _coefficients(tf: control.TransferFunction, n: int) -> tuple[np.ndarray, np.ndarray]:
-    num = np.atleast_1d(np.squeeze(tf.num[0][0])).astype(float)
-    den = np.atleast_1d(np.squeeze(tf.den[0][0])).astype(float)
-    b = np.zeros(n)
-    a = np.zeros(n)
-    b[n - num.size :] = num  # align on the highest power of z
-    a[n - den.size :] = den
-    return b / a[0], a / a[0]
+    @cached_property
+    def inner(self) -> Any:
+        """(u_c - u_c*) / (theta_mr* - theta_m) = (alpha_2 s^2 + alpha_1 s + alpha_0) /
+        (s (s + alpha_3))."""
+        a3, a2, a1, a0 = self.alpha
+        return _control().tf([a2, a1, a0], [1.0, a3, 0.0])
+
+    @cached_property
+    def theta_m_ff(self) -> Any:
+        """theta_m* / theta_t* = s^2 / w2 + 1 (improper)."""
+        return _control().tf([1.0 / self.w2, 0.0, 1.0], [1.0])
+
+    @cached_property
+    def uc_ff(self) -> Any:
+        """u_c* / theta_m* = (s^2 + B s) / A (improper)."""
+        return _control().tf([1.0 / self.A, self.B / self.A, 0.0], [1.0])
+
+    @cached_property
+    def outer_d(self) -> Any:
+        """The discrete outer controller the simulator runs."""
+        bo, ao, _, _ = self._discrete
+        return _control().tf(bo, ao, self.sample_time)
+
+    @cached_property
+    def inner_d(self) -> Any:
+        """The discrete inner controller the simulator runs."""
+        _, _, bi, ai = self._discrete
+        return _control().tf(bi, ai, self.sample_time)
+
+    @cached_property
+    def bar(self) -> Any:
+        """Design beam model G_b(s) = w2 / (s^2 + w2)."""
+        return _control().tf([self.w2], [1.0, 0.0, self.w2])
+
+    @cached_property
+    def motor(self) -> Any:
+        """Motor model G_m(s) = A / (s (s + B))."""
+        return _control().tf([self.A], [1.0, self.B, 0.0])
 
 
 def outer_gains(a: float, w2: float) -> tuple[float, float, float]:
@@ -112,19 +160,5 @@ def design_gpi(
 
 @lru_cache(maxsize=4096)
 def _design(a: float, p: float, w2: float, A: float, B: float, Ts: float, method: str) -> GPIDesign:
-    g2, g1, g0 = outer_gains(a, w2)
-    a3, a2, a1, a0 = inner_gains(p, A, B)
-    outer = control.tf([g1, g0], [1.0, g2])
-    inner = control.tf([a2, a1, a0], [1.0, a3, 0.0])
-    return GPIDesign(
-        a=a, p=p, w2=w2, A=A, B=B,
-        gamma=(g2, g1, g0), alpha=(a3, a2, a1, a0),
-        outer=outer, inner=inner,
-        theta_m_ff=control.tf([1.0 / w2, 0.0, 1.0], [1.0]),
-        uc_ff=control.tf([1.0 / A, B / A, 0.0], [1.0]),
-        outer_d=control.c2d(outer, Ts, method=method),
-        inner_d=control.c2d(inner, Ts, method=method),
-        bar=control.tf([w2], [1.0, 0.0, w2]),
-        motor=control.tf([A], [1.0, B, 0.0]),
-        sample_time=Ts, method=method,
-    )
+    return GPIDesign(a=a, p=p, w2=w2, A=A, B=B, gamma=outer_gains(a, w2),
+                     alpha=inner_gains(p, A, B), sample_time=Ts, method=method)
