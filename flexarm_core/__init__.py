@@ -17,16 +17,21 @@ from .analysis import (
     sampled_poles_fast,
 )
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
+from .discretize import discretize_inner, discretize_outer
 from .fields import ScenarioError
 from .params import DISCRETIZATIONS, ControllerParams, PlantParams, SensorParams
 from .reference import MAX_MOVES, Move, Reference
 from .scenario import MAX_DURATION, MAX_SAMPLES, Scenario, set_path
 from .simulator import (
+    METRIC_DEFINITIONS,
     METRIC_UNITS,
     METRICS,
     SIGNALS,
+    CancelToken,
     SimulationResult,
+    WorkBudget,
     batch_metrics,
+    closed_loop_matrix,
     simulate,
     simulate_batch,
     simulate_open_loop,
@@ -38,8 +43,10 @@ __all__ = [
     "MAX_MOVES",
     "MAX_SAMPLES",
     "METRICS",
+    "METRIC_DEFINITIONS",
     "METRIC_UNITS",
     "SIGNALS",
+    "CancelToken",
     "ControllerParams",
     "GPIDesign",
     "Margins",
@@ -50,10 +57,14 @@ __all__ = [
     "ScenarioError",
     "SensorParams",
     "SimulationResult",
+    "WorkBudget",
     "batch_metrics",
     "beam_shape",
     "bode",
+    "closed_loop_matrix",
     "design_gpi",
+    "discretize_inner",
+    "discretize_outer",
     "estimate_omega0",
     "free_oscillation",
     "ideal_closed_loops",

@@ -13,7 +13,7 @@ from . import kernel as _kernel
 from .design import GPIDesign, design_gpi
 from .params import PlantParams
 from .scenario import Scenario
-from .simulator import pack, simulate_open_loop
+from .simulator import closed_loop_matrix, simulate_open_loop
 
 K: Any = _kernel  # numba dispatchers, untyped for mypy
 
@@ -120,8 +120,7 @@ def sampled_poles(scenario: Scenario) -> np.ndarray:
 def sampled_poles_fast(scenario: Scenario) -> np.ndarray:
     """The same poles from the compiled loop's closed-loop matrix (what the `stable` metric
     uses in batches)."""
-    p, bo, ao, bi, ai, _ = pack(scenario)
-    return np.sort_complex(np.linalg.eigvals(K.sampled_loop_matrix(p, bo, ao, bi, ai)))
+    return np.sort_complex(np.linalg.eigvals(closed_loop_matrix(scenario)))
 
 
 def loop_analysis(scenario: Scenario, n_freq: int = 200) -> dict[str, Any]:

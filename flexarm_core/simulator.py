@@ -1,7 +1,8 @@
-"""Run scenarios through the compiled sampled-data loop."""
+"""Run scenarios through the compiled sampled-data loop (`kernel_loop.run_one`)."""
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -10,28 +11,132 @@ from typing import Any
 import numpy as np
 
 from . import kernel as _kernel
-from .design import GPIDesign, design_gpi
+from .discretize import METHOD_CODES
 from .params import PlantParams
 from .reference import Move, Reference
 from .scenario import MAX_SAMPLES, Scenario
 
 K: Any = _kernel  # numba dispatchers, untyped for mypy
 
+__all__ = [
+    "METRICS",
+    "METRIC_DEFINITIONS",
+    "METRIC_UNITS",
+    "SIGNALS",
+    "CancelToken",
+    "SimulationResult",
+    "WorkBudget",
+    "batch_metrics",
+    "closed_loop_matrix",
+    "pack",
+    "simulate",
+    "simulate_batch",
+    "simulate_open_loop",
+    "spectral_radius",
+]
+
+#: signal names, in the kernel's S_* row order
 SIGNALS = ("t", "theta_t_ref", "theta_t", "theta_m_ref", "theta_mr", "theta_m", "error", "u",
-           "gamma")
+           "gamma", "theta_m_meas", "gamma_meas")
+#: metric names, in the kernel's M_* order; every run's metrics also carry ``stable``,
+#: ``spectral_radius``, ``diverged`` and ``aborted``
 METRICS = ("max_abs_error", "rms_error", "final_error", "overshoot", "settling_time",
-           "peak_voltage", "saturated_fraction", "peak_torque")
+           "peak_voltage", "saturated_fraction", "peak_torque", "max_deflection", "model_valid",
+           "settle_after_move", "residual_vibration")
 METRIC_UNITS = {"max_abs_error": "rad", "rms_error": "rad", "final_error": "rad",
                 "overshoot": "%", "settling_time": "s", "peak_voltage": "V",
-                "saturated_fraction": "-", "peak_torque": "N m", "spectral_radius": "-"}
+                "saturated_fraction": "-", "peak_torque": "N m", "max_deflection": "rad",
+                "model_valid": "-", "settle_after_move": "s", "residual_vibration": "rad",
+                "spectral_radius": "-", "stable": "-", "diverged": "-", "aborted": "-"}
+#: one short sentence per metric (tooltips, help lines)
+METRIC_DEFINITIONS = {
+    "max_abs_error": "Largest |tip error| theta_t* - theta_t over the run.",
+    "rms_error": "Root mean square of the tip error over the run.",
+    "final_error": "|Tip error| at the last sample.",
+    "overshoot": "How far the tip goes beyond the last move's target, in % of the move.",
+    "settling_time": "From the last move's START until the tip stays within 2 % of the move "
+                     "around the target (includes the move itself).",
+    "peak_voltage": "Largest |applied voltage|.",
+    "saturated_fraction": "Share of samples with the voltage at its limit.",
+    "peak_torque": "Largest |hub torque| c (theta_m - theta_t).",
+    "max_deflection": "Largest |theta_m - theta_t|, the beam's bending angle.",
+    "model_valid": "Whether the bending stayed within the small-deflection range of the beam "
+                   f"model: |theta_m - theta_t| <= {K.MODEL_DEFLECTION_LIMIT} rad (tip "
+                   "deflection within 10 % of the length) over a complete run.",
+    "settle_after_move": "From the END of the last move until the tip stays within 1 % of the "
+                         "move around the target; empty if it never does.",
+    "residual_vibration": "Largest |tip error| after the end of the last move.",
+    "stable": "Linearised sampled loop stable: without friction, saturation or sensor "
+              "imperfections, true plant and designed discrete controller (with the "
+              "computation delay), every closed-loop pole is strictly inside the unit circle.",
+    "spectral_radius": "Largest |pole| of that linearised sampled loop (stable below 1).",
+    "diverged": "The simulated arm ran away (angle past 1e6 rad or a non-finite voltage).",
+    "aborted": "Why the run was stopped early (work budget or cancel), or empty.",
+}
+assert len(SIGNALS) == K.N_SIGNALS and len(METRICS) == K.N_METRICS
 
 # numba's default (workqueue) threading layer must not be entered from two threads at once
 _BATCH_LOCK = threading.Lock()
 
 
+@dataclass(frozen=True)
+class WorkBudget:
+    """How much plant work (friction events, Newton iterations, partial-step propagations,
+    one unit each) a run may spend before it is stopped and reported ``aborted``.
+
+    A run is aborted once its work after k samples exceeds ``base + per_sample * k``: a burst
+    of events is allowed, a run that keeps paying hundreds of units per sample is not.
+
+    Parameters
+    ----------
+    base : float
+        Allowance at the start [work units] (``math.inf``: no budget).
+    per_sample : float
+        Allowance added per sample [work units / sample].
+    """
+
+    base: float = math.inf
+    per_sample: float = math.inf
+
+    @classmethod
+    def unlimited(cls) -> WorkBudget:
+        """No budget: the run goes on, whatever it costs."""
+        return cls(math.inf, math.inf)
+
+
+DEFAULT_BUDGET = WorkBudget()
+
+
+class CancelToken:
+    """A flag the caller owns to stop runs in flight: the compiled loop looks at it every
+    `CANCEL_EVERY` samples and before each run of a batch. Thread-safe to set.
+
+    Runs stopped by it report ``aborted = "cancelled at t = ... s"``; ``started`` counts the
+    runs that began (approximate in parallel batches, good for "has it begun").
+    """
+
+    def __init__(self) -> None:
+        self.array = np.zeros(K.N_TOKEN, dtype=np.int64)
+
+    def cancel(self) -> None:
+        """Ask every run that watches this token to stop."""
+        self.array[K.T_CANCEL] = 1
+
+    @property
+    def cancelled(self) -> bool:
+        return bool(self.array[K.T_CANCEL])
+
+    @property
+    def started(self) -> int:
+        return int(self.array[K.T_STARTED])
+
+
+CANCEL_EVERY = 256  # [samples] between two looks at a cancel token
+
+
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """One run: the signals of SPEC 4, one sample per control period, and its metrics.
+    """One run: the signals, one sample per control period, and its metrics.
 
     Attributes
     ----------
@@ -47,19 +152,34 @@ class SimulationResult:
         Applied voltage after saturation [V], held over [t_k, t_k+1).
     gamma : ndarray
         True hub torque c (theta_m - theta_t) [N m].
+    theta_m_meas, gamma_meas : ndarray
+        What the controller saw at t_k: the quantised encoder angle [rad] and the noisy gauge
+        torque [N m] (replaying them through an exported controller gives u back).
+    signals : ndarray
+        All of them, shape (len(SIGNALS), n) in SIGNALS order (the rows above are views).
     metrics : dict
-        SPEC 4 metrics (None where undefined), plus ``stable``, ``spectral_radius`` and
-        ``diverged``.
+        The METRICS (None where undefined), plus ``stable``, ``spectral_radius``,
+        ``diverged`` and ``aborted`` (None, or why the run was stopped).
     """
 
     scenario: Scenario
-    signals: np.ndarray = field(repr=False)  # (9, n) in SIGNALS order
+    signals: np.ndarray = field(repr=False)
     metrics: dict[str, Any]
+    t: np.ndarray = field(init=False, repr=False)
+    theta_t_ref: np.ndarray = field(init=False, repr=False)
+    theta_t: np.ndarray = field(init=False, repr=False)
+    theta_m_ref: np.ndarray = field(init=False, repr=False)
+    theta_mr: np.ndarray = field(init=False, repr=False)
+    theta_m: np.ndarray = field(init=False, repr=False)
+    error: np.ndarray = field(init=False, repr=False)
+    u: np.ndarray = field(init=False, repr=False)
+    gamma: np.ndarray = field(init=False, repr=False)
+    theta_m_meas: np.ndarray = field(init=False, repr=False)
+    gamma_meas: np.ndarray = field(init=False, repr=False)
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        if name in SIGNALS:
-            return self.signals[SIGNALS.index(name)]
-        raise AttributeError(name)
+    def __post_init__(self) -> None:
+        for i, name in enumerate(SIGNALS):
+            object.__setattr__(self, name, self.signals[i])
 
     def as_dict(self) -> dict[str, Any]:
         """Signals as lists plus metrics (JSON-ready; NaN becomes None)."""
@@ -74,21 +194,40 @@ def _clean(a: np.ndarray) -> list[float | None]:
     return [None if not np.isfinite(v) else float(v) for v in a]
 
 
-def pack(scenario: Scenario, design: GPIDesign | None = None) -> tuple[np.ndarray, ...]:
-    """Scenario -> (params, bo, ao, bi, ai, moves) in the compiled loop's format."""
+def pack(scenario: Scenario, budget: WorkBudget | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Scenario -> (P, moves) in the compiled loop's format: the P_* parameter vector and the
+    (moves, 4) [from, to, start, duration] array. No design objects: the kernel designs."""
     pl, co, se = scenario.plant, scenario.controller, scenario.sensors
-    d = design or design_gpi(pl, co, scenario.sample_time)
-    bo, ao, bi, ai = d.discrete_coefficients()
-    p = np.array([
-        pl.motor_inertia, pl.viscous_friction, pl.motor_constant, pl.gear_ratio, pl.length,
-        pl.stiffness, pl.tip_mass, pl.coulomb_friction, pl.voltage_limit, scenario.sample_time,
-        se.encoder_resolution, d.w2, float(co.anti_windup), 0.0,
-    ])
-    return p, bo, ao, bi, ai, scenario.reference.as_array()
+    b = budget or DEFAULT_BUDGET
+    P = np.empty(K.N_PARAMS)
+    P[K.P_J] = pl.motor_inertia
+    P[K.P_NU] = pl.viscous_friction
+    P[K.P_KMOT] = pl.motor_constant
+    P[K.P_N] = pl.gear_ratio
+    P[K.P_L] = pl.length
+    P[K.P_C] = pl.stiffness
+    P[K.P_M] = pl.tip_mass
+    P[K.P_GC] = pl.coulomb_friction
+    P[K.P_UMAX] = pl.voltage_limit
+    P[K.P_TS] = scenario.sample_time
+    P[K.P_ENC_RES] = se.encoder_resolution
+    P[K.P_NOISE_STD] = se.torque_noise
+    P[K.P_SEED] = se.seed
+    P[K.P_OUTER_POLE] = co.outer_pole
+    P[K.P_INNER_POLE] = co.inner_pole
+    P[K.P_DESIGN_M] = co.design_tip_mass
+    P[K.P_METHOD] = METHOD_CODES[co.discretization]
+    P[K.P_ANTI_WINDUP] = float(co.anti_windup)
+    P[K.P_DELAY] = 0.0
+    P[K.P_OPEN_LOOP] = 0.0
+    P[K.P_WORK_BASE] = b.base
+    P[K.P_WORK_PER_SAMPLE] = b.per_sample
+    P[K.P_CANCEL_EVERY] = CANCEL_EVERY
+    return P, scenario.reference.as_array()
 
 
 def spectral_radius(F: np.ndarray) -> np.ndarray:
-    """Largest |eigenvalue| of one (7, 7) or a stack (R, 7, 7) of closed-loop matrices."""
+    """Largest |eigenvalue| of one square or a stack (R, n, n) of closed-loop matrices."""
     with np.errstate(invalid="ignore"):
         if not np.isfinite(F).all():
             out = np.full(F.shape[:-2], np.inf)
@@ -99,33 +238,62 @@ def spectral_radius(F: np.ndarray) -> np.ndarray:
         return np.abs(np.linalg.eigvals(F)).max(axis=-1)
 
 
-def metrics_dict(met: np.ndarray, srad: float, diverged: bool) -> dict[str, Any]:
+def closed_loop_matrix(scenario: Scenario) -> np.ndarray:
+    """The linearised sampled-data closed-loop matrix the ``stable`` metric judges (no friction
+    or saturation, perfect sensors, true plant, designed controller): 7 x 7, 8 x 8 with a
+    one-sample computation delay. State [x (4), outer filter, inner filter (2)(, u_{k-1})]."""
+    P, _ = pack(scenario)
+    d = np.empty(K.N_DESIGN)
+    K.design_from_params(P, d)
+    F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
+    n = K.sampled_loop_matrix(P, d, F)
+    return F[:n, :n].copy()
+
+
+def _abort_text(code: float, t: float) -> str | None:
+    if code == K.ABORT_NONE or not np.isfinite(code):
+        return None
+    if code == K.ABORT_CANCELLED:
+        return f"cancelled at t = {t:.6g} s"
+    kind = K.WORK_KINDS[int(code) - K.ABORT_BUDGET_EVENTS]
+    return f"work budget exceeded at t = {t:.6g} s ({kind})"
+
+
+def metrics_dict(met: np.ndarray, srad: float) -> dict[str, Any]:
+    """The kernel's result vector as the public metrics dict."""
     out: dict[str, Any] = {
         name: (None if not np.isfinite(met[i]) else float(met[i])) for i, name in enumerate(METRICS)
     }
+    out["model_valid"] = None if out["model_valid"] is None else bool(out["model_valid"])
     out["stable"] = bool(srad < 1.0)
     out["spectral_radius"] = float(srad) if np.isfinite(srad) else None
-    out["diverged"] = bool(diverged)
+    out["diverged"] = bool(met[K.M_DIVERGED])
+    out["aborted"] = _abort_text(met[K.M_ABORT], float(met[K.M_ABORT_T]))
     return out
 
 
-def simulate(scenario: Scenario | dict[str, Any] | None = None) -> SimulationResult:
+def _token(cancel: CancelToken | None) -> np.ndarray:
+    return cancel.array if cancel is not None else np.zeros(K.N_TOKEN, dtype=np.int64)
+
+
+def simulate(
+    scenario: Scenario | dict[str, Any] | None = None,
+    *,
+    budget: WorkBudget | None = None,
+    cancel: CancelToken | None = None,
+) -> SimulationResult:
     """Simulate one scenario (a `Scenario`, a dict in the JSON form, or None for the defaults).
 
-    Releases the GIL while it runs, so threads simulate in parallel.
+    Releases the GIL while it runs, so threads simulate in parallel. `budget` bounds the
+    plant work (see `WorkBudget`); `cancel` stops the run from another thread.
     """
     sc = _as_scenario(scenario)
-    p, bo, ao, bi, ai, mv = pack(sc)
-    n = sc.n_samples
-    out = np.empty((K.N_SIGNALS, n))
-    noise = K.noise_sequence(sc.sensors.seed, n, sc.sensors.torque_noise)
-    mvc = [np.ascontiguousarray(mv[:, j]) for j in range(4)]
-    diverged = K.run_loop(p, bo, ao, bi, ai, *mvc, noise, np.empty(0), out)
-    met = np.empty(K.N_METRICS)
-    j = K.metrics_move(mv)
-    K.compute_metrics(out, mv[j, 0], mv[j, 1], mv[j, 2], p[8], met)
-    srad = float(spectral_radius(K.sampled_loop_matrix(p, bo, ao, bi, ai)))
-    return SimulationResult(sc, out, metrics_dict(met, srad, diverged))
+    P, mv = pack(sc, budget)
+    out = np.empty((K.N_SIGNALS, sc.n_samples))
+    met = np.empty(K.N_RESULTS)
+    F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
+    K.run_one(P, mv, np.empty(0), _token(cancel), out, met, F)
+    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F))))
 
 
 def simulate_open_loop(
@@ -142,11 +310,12 @@ def simulate_open_loop(
     sc = Scenario(plant=plant or PlantParams(), sample_time=sample_time,
                   duration=(u.size - 1) * sample_time * (1 + 1e-12),
                   reference=Reference((Move(to=0.0, start=0.0, duration=1.0),)))
-    p, bo, ao, bi, ai, mv = pack(sc)
-    p[13] = 1.0  # open loop: u_open replaces the controller's output
+    P, mv = pack(sc, WorkBudget.unlimited())
+    P[K.P_OPEN_LOOP] = 1.0  # u replaces the controller's output
     out = np.empty((K.N_SIGNALS, u.size))
-    mvc = [np.ascontiguousarray(mv[:, j]) for j in range(4)]
-    K.run_loop(p, bo, ao, bi, ai, *mvc, np.empty(0), u, out)
+    met = np.empty(K.N_RESULTS)
+    F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
+    K.run_one(P, mv, np.ascontiguousarray(u), _token(None), out, met, F)
     return SimulationResult(sc, out, {})
 
 
@@ -156,45 +325,57 @@ def _as_scenario(s: Scenario | dict[str, Any] | None) -> Scenario:
     return Scenario.from_dict(s)
 
 
-def _run_many(scenarios: Sequence[Scenario], keep: bool) -> tuple[np.ndarray, ...]:
+def _run_many(scenarios: Sequence[Scenario], keep: bool, budget: WorkBudget | None,
+              cancel: CancelToken | None) -> tuple[np.ndarray, ...]:
     R = len(scenarios)
-    packs = [pack(s) for s in scenarios]
-    max_moves = max(pk[5].shape[0] for pk in packs)
+    packs = [pack(s, budget) for s in scenarios]
+    max_moves = max(pk[1].shape[0] for pk in packs)
     P = np.stack([pk[0] for pk in packs])
-    BO, AO, BI, AI = (np.stack([pk[j] for pk in packs]) for j in range(1, 5))
     MV = np.zeros((R, max_moves, 4))
     NMV = np.empty(R, dtype=np.int64)
     for i, pk in enumerate(packs):
-        MV[i, : pk[5].shape[0]] = pk[5]
-        NMV[i] = pk[5].shape[0]
+        MV[i, : pk[1].shape[0]] = pk[1]
+        NMV[i] = pk[1].shape[0]
     NS = np.array([s.n_samples for s in scenarios], dtype=np.int64)
-    noise = np.array([s.sensors.torque_noise for s in scenarios])
-    seeds = np.array([s.sensors.seed for s in scenarios], dtype=np.int64)
+    return _run_packed(P, MV, NMV, NS, keep, cancel)
+
+
+def _run_packed(P: np.ndarray, MV: np.ndarray, NMV: np.ndarray, NS: np.ndarray, keep: bool,
+                cancel: CancelToken | None) -> tuple[np.ndarray, ...]:
+    R = P.shape[0]
     OUT = np.full((R, K.N_SIGNALS, int(NS.max())), np.nan) if keep else np.empty((1, 1, 1))
-    MET = np.empty((R, K.N_METRICS))
-    FM = np.empty((R, 7, 7))
-    DIV = np.zeros(R, dtype=np.bool_)
+    MET = np.empty((R, K.N_RESULTS))
+    FM = np.empty((R, K.N_LOOP_MAX, K.N_LOOP_MAX))
     with _BATCH_LOCK:
-        K.run_batch(P, BO, AO, BI, AI, MV, NMV, NS, noise, seeds, keep, OUT, MET, FM, DIV)
-    return OUT, MET, spectral_radius(FM), DIV, NS
+        K.run_batch(P, MV, NMV, NS, _token(cancel), keep, OUT, MET, FM)
+    return OUT, MET, spectral_radius(FM), NS
 
 
-def simulate_batch(scenarios: Sequence[Scenario | dict[str, Any]]) -> list[SimulationResult]:
-    """Simulate many scenarios on all cores; identical to calling `simulate` on each."""
+def simulate_batch(
+    scenarios: Sequence[Scenario | dict[str, Any]],
+    *,
+    budget: WorkBudget | None = None,
+    cancel: CancelToken | None = None,
+) -> list[SimulationResult]:
+    """Simulate many scenarios on all cores; identical (bit for bit) to `simulate` on each."""
     scs = [_as_scenario(s) for s in scenarios]
     if not scs:
         return []
-    OUT, MET, SRAD, DIV, NS = _run_many(scs, keep=True)
-    return [
-        SimulationResult(s, OUT[i, :, : NS[i]], metrics_dict(MET[i], SRAD[i], DIV[i]))
-        for i, s in enumerate(scs)
-    ]
+    OUT, MET, SRAD, NS = _run_many(scs, True, budget, cancel)
+    return [SimulationResult(s, OUT[i, :, : NS[i]], metrics_dict(MET[i], SRAD[i]))
+            for i, s in enumerate(scs)]
 
 
-def batch_metrics(scenarios: Sequence[Scenario | dict[str, Any]]) -> list[dict[str, Any]]:
-    """Metrics only of many runs (no signals kept): the fast path for sweeps."""
+def batch_metrics(
+    scenarios: Sequence[Scenario | dict[str, Any]],
+    *,
+    budget: WorkBudget | None = None,
+    cancel: CancelToken | None = None,
+) -> list[dict[str, Any]]:
+    """Metrics only of many runs (no signals kept): the fast path for sweeps. Equal to
+    `simulate(s).metrics` for each."""
     scs = [_as_scenario(s) for s in scenarios]
     if not scs:
         return []
-    _, MET, SRAD, DIV, _ = _run_many(scs, keep=False)
-    return [metrics_dict(MET[i], SRAD[i], DIV[i]) for i in range(len(scs))]
+    _, MET, SRAD, _ = _run_many(scs, False, budget, cancel)
+    return [metrics_dict(MET[i], SRAD[i]) for i in range(len(scs))]
