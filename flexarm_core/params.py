@@ -90,6 +90,10 @@ class ControllerParams:
         Condition the inner controller on the voltage actually applied (its difference
         equation is fed the clipped output), so its integrator cannot wind up while the
         voltage saturates (off by default: the paper's law).
+    computation_delay : int
+        Samples between reading the sensors and applying the voltage computed from them
+        [samples]: 0 (u_k applied over [t_k, t_k+1), the paper's timing) or 1 (over
+        [t_k+1, t_k+2), 0 V before the first; a controller that needs the period to compute).
     """
 
     outer_pole: float = spec(12.0, unit="rad/s", doc="outer loop triple pole a", ge=0.01, le=2000)
@@ -98,6 +102,8 @@ class ControllerParams:
                                   le=100)
     discretization: str = spec("tustin", doc="c2d method", choices=DISCRETIZATIONS)
     anti_windup: bool = spec(False, doc="condition the inner controller on the clipped voltage")
+    computation_delay: int = spec(0, unit="samples", doc="samples from measuring to applying u",
+                                  ge=0, le=1)
 
     def design_w2(self, plant: PlantParams) -> float:
         """omega_0^2 assumed by the design, c / (m_design L^2) [rad^2/s^2]."""
