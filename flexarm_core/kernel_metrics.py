@@ -67,8 +67,16 @@ def _settled_from(out, n_ok, t_from, target, band):
 def compute_metrics(out, mv, umax, n_ok, metrics):
     """Metrics of one run's first n_ok samples into metrics[:N_METRICS] (NaN where undefined).
 
-    Signals that need the whole run (final error, settling, residual vibration) are NaN when
+    Metrics that need the whole run (final error, settling, residual vibration) are NaN when
     the run stopped early (diverged or aborted: n_ok < the run's length).
+
+    - max_deflection = max |theta_m - theta_t| [rad], the beam's bending angle;
+    - model_valid = 1 when max_deflection <= MODEL_DEFLECTION_LIMIT (0.1 rad: the tip
+      deflection (theta_m - theta_t) L stays within 10 % of L, where the linear
+      small-deflection cantilever of SPEC 1 and 6 holds to a few %) over a complete run;
+    - settle_after_move: from the END of the judged move until |theta_t - target| stays
+      within 1 % of |move| [s] (NaN if it is still outside at the last sample);
+    - residual_vibration: max |error| from the end of the judged move on [rad].
     """
     N = out.shape[1]
     for i in range(N_METRICS):

@@ -269,6 +269,9 @@ def metrics_dict(met: np.ndarray, srad: float) -> dict[str, Any]:
     out["spectral_radius"] = float(srad) if np.isfinite(srad) else None
     out["diverged"] = bool(met[K.M_DIVERGED])
     out["aborted"] = _abort_text(met[K.M_ABORT], float(met[K.M_ABORT_T]))
+    if out["aborted"] is not None and out["model_valid"] is False \
+            and (out["max_deflection"] or 0.0) <= K.MODEL_DEFLECTION_LIMIT:
+        out["model_valid"] = None  # stopped early inside the range: unknown, not invalid
     return out
 
 
