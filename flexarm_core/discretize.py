@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
+from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .params import DISCRETIZATIONS
 
 __all__ = [

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .discretize import inner_discrete, outer_discrete
 from .kernel_slots import (
     D_A,

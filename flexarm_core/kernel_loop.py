@@ -21,6 +21,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .kernel_control import design_from_params, gpi_output, gpi_update
 from .kernel_metrics import compute_metrics
 from .kernel_plant import _expm_aug, plant_matrices, step_plant

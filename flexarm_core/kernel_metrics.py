@@ -6,6 +6,7 @@ import math
 
 from numba import njit
 
+from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .kernel_slots import (
     M_FINAL_ERROR,
     M_MAX_ABS_ERROR,

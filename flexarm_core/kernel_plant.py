@@ -18,12 +18,16 @@ import math
 import numpy as np
 from numba import njit
 
+from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .kernel_slots import MAX_EVENTS_PER_SAMPLE, W_EVENTS, W_NEWTON, W_PROPAGATIONS
 
 
 @njit(cache=True, error_model="numpy")
 def _expm_aug(M, b, tau, E):
-    """E = expm([[M, b], [0, 0]] * tau), 5x5, by scaling and squaring of a Taylor series."""
+    """E = expm([[M, b], [0, 0]] * tau), 5x5, by scaling and squaring of a Taylor series.
+
+    Returns its cost in work units (one unit ~ one 4x4 matrix-vector product; a 5x5 matrix
+    product counts 5)."""
     A = np.zeros((5, 5))
     A[:4, :4] = M * tau
     A[:4, 4] = b * tau
@@ -41,13 +45,16 @@ def _expm_aug(M, b, tau, E):
     term = np.eye(5)
     for i in range(5):
         E[i, i] = 1.0
+    terms = 0
     for n in range(1, 30):
         term = term @ A / n
         E += term
+        terms = n
         if np.max(np.abs(term)) < 1e-18:
             break
     for _ in range(s):
         E[:, :] = E @ E
+    return 5 * (terms + s)
 
 
 @njit(cache=True, error_model="numpy")
@@ -56,6 +63,7 @@ def _propagate(M, b, tau, tin, x, out):
 
     Short steps (||M|| tau <= 4, the usual case) sum the solution's Taylor series, which needs
     no matrices and no allocation; longer ones take the augmented matrix exponential.
+    Returns the cost in work units (see `_expm_aug`): the Taylor terms summed.
     """
     norm = 0.0
     for i in range(4):
@@ -65,13 +73,13 @@ def _propagate(M, b, tau, tin, x, out):
         norm = max(norm, rsum)
     if norm * tau > 4.0:
         E = np.empty((5, 5))
-        _expm_aug(M, b, tau, E)
+        cost = _expm_aug(M, b, tau, E)
         for i in range(4):
             acc = E[i, 4] * tin
             for j in range(4):
                 acc += E[i, j] * x[j]
             out[i] = acc
-        return
+        return cost + 1
     # term_1 = tau (M x + b tin), term_{j+1} = tau / (j + 1) M term_j
     t0 = x[0]
     t1 = x[1]
@@ -79,7 +87,9 @@ def _propagate(M, b, tau, tin, x, out):
     t3 = x[3]
     o0, o1, o2, o3 = t0, t1, t2, t3
     scale = 1e-300 + abs(t0) + abs(t1) + abs(t2) + abs(t3)
+    terms = 0
     for j in range(60):
+        terms = j + 1
         f = tau / (j + 1)
         n0 = f * (M[0, 0] * t0 + M[0, 1] * t1 + M[0, 2] * t2 + M[0, 3] * t3)
         n1 = f * (M[1, 0] * t0 + M[1, 1] * t1 + M[1, 2] * t2 + M[1, 3] * t3)
@@ -102,6 +112,7 @@ def _propagate(M, b, tau, tin, x, out):
     out[1] = o1
     out[2] = o2
     out[3] = o3
+    return terms
 
 
 @njit(cache=True, error_model="numpy")
@@ -127,7 +138,9 @@ def step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp, work):
 
     mode: 0 hub stuck, +1 / -1 moving with that velocity sign. Eh is the precomputed
     augmented exponential for a whole sample; xe, tmp are work vectors of length 4. The work
-    done is added to work[W_EVENTS], work[W_NEWTON], work[W_PROPAGATIONS] (the budget).
+    done is added to work[W_EVENTS] (one unit per friction event), work[W_NEWTON] and
+    work[W_PROPAGATIONS] (the cost of the propagations inside the velocity-zero searches and
+    of the other partial-sample ones, see `_propagate`): what the work budget counts.
     """
     W = math.sqrt(W2)
     t = 0.0
@@ -180,8 +193,7 @@ def step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp, work):
                         acc += Eh[i, j] * x[j]
                     xe[i] = acc
             else:
-                _propagate(M, bvec, rem, tin, x, xe)
-                work[W_PROPAGATIONS] += 1
+                work[W_PROPAGATIONS] += _propagate(M, bvec, rem, tin, x, xe)
             if xe[1] * mode > 0.0 or not check or Gc == 0.0:
                 # without Coulomb friction a velocity reversal changes nothing: no event
                 x[:] = xe
@@ -196,15 +208,13 @@ def step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp, work):
                 # starting from rest (a breakaway or reversal just now): the bracket's low end
                 # must be where the velocity already has the mode's sign, a hair later
                 eps = 1e-9 * rem
-                _propagate(M, bvec, eps, tin, x, tmp)
-                work[W_PROPAGATIONS] += 1
+                work[W_PROPAGATIONS] += _propagate(M, bvec, eps, tin, x, tmp)
                 if tmp[1] * mode > 0.0:
                     lo_s = eps
                     w_lo = tmp[1]
             s_ = lo_s + (rem - lo_s) * w_lo / (w_lo - w_hi) if w_lo != w_hi else rem
             for _ in range(60):
-                _propagate(M, bvec, s_, tin, x, tmp)
-                work[W_NEWTON] += 1
+                work[W_NEWTON] += _propagate(M, bvec, s_, tin, x, tmp)
                 w = tmp[1]
                 acc_w = M[1, 0] * tmp[0] + M[1, 1] * tmp[1] + M[1, 2] * tmp[2] + bvec[1] * tin
                 if w * mode > 0.0:
@@ -221,8 +231,7 @@ def step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp, work):
                     break
                 s_ = s_new
             s_ = min(max(s_, 0.0), rem)
-            _propagate(M, bvec, s_, tin, x, tmp)
-            work[W_PROPAGATIONS] += 1
+            work[W_PROPAGATIONS] += _propagate(M, bvec, s_, tin, x, tmp)
             x[:] = tmp
             x[1] = 0.0
             t += s_

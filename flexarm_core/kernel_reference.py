@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
+
 # Rest-to-rest polynomial sigma(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9 and its
 # derivatives up to order 4, ascending powers (row k: d^k sigma / ds^k).
 _SIGMA = np.zeros((5, 10))

@@ -81,11 +81,18 @@ _BATCH_LOCK = threading.Lock()
 
 @dataclass(frozen=True)
 class WorkBudget:
-    """How much plant work (friction events, Newton iterations, partial-step propagations,
-    one unit each) a run may spend before it is stopped and reported ``aborted``.
+    """How much plant work (friction events, velocity-zero searches by Newton, other
+    partial-sample propagations) a run may spend before it is stopped and reported ``aborted``.
 
     A run is aborted once its work after k samples exceeds ``base + per_sample * k``: a burst
     of events is allowed, a run that keeps paying hundreds of units per sample is not.
+
+    One work unit is about one 4x4 matrix-vector product of the plant propagation (a friction
+    event counts 1, a step by the matrix exponential counts 5 per 5x5 product). The defaults
+    are ~7x what the heaviest sane runs measured here spend: the presets need at most 22 units
+    per sample, 600 s of stick-slip with noisy gauges 30; the stick-slip scenario of issue 15
+    (J = 1e-8, nu = 10, n = 1000, c = 1e4, noise 10 N m, Ts = 10 us) spends ~1,500 per sample
+    and is stopped after ~160 samples instead of costing ~15 s of CPU.
 
     Parameters
     ----------
@@ -95,8 +102,8 @@ class WorkBudget:
         Allowance added per sample [work units / sample].
     """
 
-    base: float = math.inf
-    per_sample: float = math.inf
+    base: float = 200_000.0
+    per_sample: float = 200.0
 
     @classmethod
     def unlimited(cls) -> WorkBudget:
