@@ -1,13 +1,16 @@
 """Speed of the core simulator against the same loop built the python-control way.
 
-Prints one JSON object: median single-run times, their ratio, batch throughput and peak memory,
-all measured in this process on this machine (ratios are what to compare across machines).
+Prints one JSON object: median single-run times, their ratio, batch throughput (a sweep of the
+poles against one of the tip mass), the cost of one design, and peak memory, all measured in
+this process on this machine (ratios are what to compare across machines; the load average is
+printed beside them, CPU-time figures are less inflated by other processes than wall ones).
 Usage: python benchmarks/bench_core.py [--quick]
 """
 
 from __future__ import annotations
 
 import json
+import os
 import resource
 import statistics
 import sys
@@ -15,8 +18,19 @@ import time
 
 import control
 import numpy as np
+from numba import njit
 
-from flexarm_core import Scenario, batch_metrics, design_gpi, simulate, simulate_batch
+from flexarm_core import (
+    ControllerParams,
+    PlantParams,
+    Scenario,
+    batch_metrics,
+    design_gpi,
+    simulate,
+    simulate_batch,
+    sweep_metrics,
+)
+from flexarm_core import kernel as K
 
 
 def python_control_loop(sc: Scenario) -> control.InterconnectedSystem:
@@ -72,6 +86,95 @@ def median_time(fn, repeat: int) -> float:
     return statistics.median(times)
 
 
+def cpu_time(fn, repeat: int) -> float:
+    """Median CPU seconds of this process (all threads): what a busy machine does not inflate
+    as much as the wall clock."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return statistics.median(times)
+
+
+@njit(cache=True)
+def _kernel_designs(n, d):
+    acc = 0.0
+    for i in range(n):
+        K.design_into(12.0 + 1e-7 * i, 110.0 + 1e-6 * i, 211.3, 61.14, 15.15, 0.002, 0, d)
+        acc += d[K.D_BI2]
+    return acc
+
+
+def design_figures(quick: bool) -> dict[str, float]:
+    """One new design (gains + both discrete controllers): through design_gpi (a cache miss
+    each time), inside the kernel, and python-control's c2d as before."""
+    pl = PlantParams()
+    n = 2000 if quick else 20000
+    design_gpi(pl, ControllerParams(outer_pole=1.0), 0.002).discrete_coefficients()
+    # ControllerParams() itself is the caller's cost, not the design's: build them first
+    cps = [ControllerParams(outer_pole=5.0 + 1e-6 * i, inner_pole=90.0 + 1e-5 * i)
+           for i in range(2 * n)]
+    c0 = time.process_time()
+    designs = [design_gpi(pl, cp, 0.002) for cp in cps[:n]]
+    cpu = (time.process_time() - c0) / n
+    c0 = time.process_time()
+    for d_ in designs:
+        d_.discrete_coefficients()
+    arrays = (time.process_time() - c0) / n
+    d = np.empty(K.N_DESIGN)
+    _kernel_designs(10, d)
+    m = 200_000
+    c0 = time.process_time()
+    _kernel_designs(m, d)
+    kernel = (time.process_time() - c0) / m
+    d0 = design_gpi(pl, ControllerParams(), 0.002)
+    t0 = time.process_time()
+    reps = 20 if quick else 200
+    for _ in range(reps):
+        control.c2d(d0.outer, 0.002, "tustin")
+        control.c2d(d0.inner, 0.002, "tustin")
+    pc = (time.process_time() - t0) / reps
+    return {"design_us_cpu": round(cpu * 1e6, 2),
+            "design_coefficient_arrays_us_cpu": round(arrays * 1e6, 2),
+            "design_in_kernel_us_cpu": round(kernel * 1e6, 4),
+            "python_control_c2d_design_us_cpu": round(pc * 1e6, 1),
+            "design_speedup_vs_c2d": round(pc / cpu, 1)}
+
+
+def pole_sweep_figures(sc: Scenario, n: int) -> dict[str, float]:
+    """batch_metrics over n distinct (a, p) pairs around the paper's design against a sweep of
+    the true tip mass (same physics, so the same cost unless designs cost something), and a
+    wide pole range (faster inner poles chatter on the encoder: more friction events)."""
+    rng = np.random.default_rng(0)
+    a = rng.uniform(8.0, 16.0, n)
+    p = rng.uniform(80.0, 140.0, n)
+    t0 = time.perf_counter()
+    scs = [sc.replace(**{"controller.outer_pole": float(x), "controller.inner_pole": float(y)})
+           for x, y in zip(a, p, strict=True)]
+    build = (time.perf_counter() - t0) / n
+    tm = [sc.replace(**{"plant.tip_mass": float(m)}) for m in np.linspace(0.01, 0.12, n)]
+    batch_metrics(scs[:8])
+    t_ap = median_time(lambda: batch_metrics(scs), 3)
+    t_tm = median_time(lambda: batch_metrics(tm), 3)
+    cols = {"controller.outer_pole": a, "controller.inner_pole": p}
+    t_sw = median_time(lambda: sweep_metrics(sc, cols), 3)
+    c_ap = cpu_time(lambda: batch_metrics(scs), 1)
+    wide = [sc.replace(**{"controller.outer_pole": float(x), "controller.inner_pole": float(y)})
+            for x, y in zip(rng.uniform(5.0, 30.0, n), rng.uniform(60.0, 400.0, n), strict=True)]
+    t_wide = median_time(lambda: batch_metrics(wide), 3)
+    return {"batch_metrics_runs_per_s_pole_sweep": round(n / t_ap),
+            "batch_metrics_runs_per_s_tip_mass_sweep": round(n / t_tm),
+            "pole_vs_tip_mass_sweep_ratio": round(t_tm / t_ap, 2),
+            "sweep_metrics_runs_per_s_pole_sweep": round(n / t_sw),
+            "pole_sweep_cpu_us_per_run": round(c_ap / n * 1e6, 1),
+            # what the CPU cost means on this machine's cores when nothing else runs
+            "pole_sweep_runs_per_s_idle_cores_from_cpu": round(os.cpu_count() / (c_ap / n)),
+            "batch_metrics_runs_per_s_pole_sweep_wide_5_30_60_400": round(n / t_wide),
+            "scenario_replace_us_per_cell": round(build * 1e6, 1),
+            "pole_sweep_size": n}
+
+
 def main() -> None:
     quick = "--quick" in sys.argv
     sc = Scenario()
@@ -95,7 +198,13 @@ def main() -> None:
     t_same = median_time(lambda: batch_metrics(same), 3)
     n_full = n_batch // 10
     t_full = median_time(lambda: simulate_batch(sweep[:n_full]), 3)
+    poles = pole_sweep_figures(sc, 2000)
+    designs = design_figures(quick)
     print(json.dumps({
+        **poles,
+        **designs,
+        "load_average_1min": round(os.getloadavg()[0], 1),
+        "cores": os.cpu_count(),
         "single_run_ms": round(ours * 1e3, 4),
         "python_control_run_ms": round(pc * 1e3, 1),
         "speedup_vs_python_control": round(pc / ours, 1),
@@ -103,7 +212,7 @@ def main() -> None:
         "python_control_run_ms_no_friction": round(pc_ideal * 1e3, 1),
         "speedup_vs_python_control_no_friction": round(pc_ideal / ours_ideal, 1),
         "python_control_vs_ours_max_tip_gap_rad": gap,
-        "batch_metrics_runs_per_s_tip_mass_sweep": round(n_batch / t_sweep),
+        "batch_metrics_runs_per_s_tip_mass_sweep_large": round(n_batch / t_sweep),
         "batch_metrics_runs_per_s_default": round(n_batch / t_same),
         "simulate_batch_runs_per_s_with_signals": round(n_full / t_full),
         "batch_size": n_batch,

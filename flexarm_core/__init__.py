@@ -36,6 +36,7 @@ from .simulator import (
     simulate_batch,
     simulate_open_loop,
 )
+from .sweep import SWEEP_SLOTS, SweepResult, sweep_metrics
 
 __all__ = [
     "DISCRETIZATIONS",
@@ -46,6 +47,7 @@ __all__ = [
     "METRIC_DEFINITIONS",
     "METRIC_UNITS",
     "SIGNALS",
+    "SWEEP_SLOTS",
     "CancelToken",
     "ControllerParams",
     "GPIDesign",
@@ -57,6 +59,7 @@ __all__ = [
     "ScenarioError",
     "SensorParams",
     "SimulationResult",
+    "SweepResult",
     "WorkBudget",
     "batch_metrics",
     "beam_shape",
@@ -81,6 +84,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "simulate_open_loop",
+    "sweep_metrics",
 ]
 
 __version__ = "0.1.0"

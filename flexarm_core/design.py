@@ -1,20 +1,23 @@
 """GPI controller design by coefficient matching (paper section 3, equations (18)-(28)).
 
-Gains and discrete controllers are closed forms (`discretize`), so a design costs
-microseconds; the python-control transfer functions analysis needs are built lazily, on first
-access, and never on the simulation path.
+Gains and discrete controllers are closed forms (`discretize`, computed by the kernel's
+`design_into`), so a design costs microseconds; the python-control transfer functions
+analysis needs are built lazily, on first access, and never on the simulation path.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
 
-from .discretize import discretize_inner, discretize_outer
+from . import kernel as _kernel
+from .discretize import METHOD_CODES
 from .params import ControllerParams, PlantParams
+
+K: Any = _kernel  # numba dispatchers, untyped for mypy
 
 __all__ = ["GPIDesign", "design_gpi", "inner_gains", "outer_gains"]
 
@@ -48,6 +51,9 @@ class GPIDesign:
         Ts [s].
     method : str
         Discretisation, one of DISCRETIZATIONS (``control.c2d``'s meaning).
+    vector : ndarray
+        The compiled loop's design vector (slots ``kernel.D_*``), from which the gains and
+        coefficients above come: the simulator runs exactly these numbers.
 
     Notes
     -----
@@ -67,6 +73,7 @@ class GPIDesign:
     alpha: tuple[float, float, float, float]
     sample_time: float
     method: str
+    vector: np.ndarray = field(repr=False)  # the kernel's design vector (D_* slots)
 
     @property
     def omega0(self) -> float:
@@ -80,9 +87,9 @@ class GPIDesign:
 
     @cached_property
     def _discrete(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        bo, ao = discretize_outer(self.gamma, self.sample_time, self.method)
-        bi, ai = discretize_inner(self.alpha, self.sample_time, self.method)
-        return bo, ao, bi, ai
+        d = self.vector
+        return (d[K.D_BO0:K.D_BO1 + 1].copy(), np.array([1.0, d[K.D_AO1]]),
+                d[K.D_BI0:K.D_BI2 + 1].copy(), np.array([1.0, d[K.D_AI1], d[K.D_AI2]]))
 
     @cached_property
     def outer(self) -> Any:
@@ -160,5 +167,11 @@ def design_gpi(
 
 @lru_cache(maxsize=4096)
 def _design(a: float, p: float, w2: float, A: float, B: float, Ts: float, method: str) -> GPIDesign:
-    return GPIDesign(a=a, p=p, w2=w2, A=A, B=B, gamma=outer_gains(a, w2),
-                     alpha=inner_gains(p, A, B), sample_time=Ts, method=method)
+    # the kernel's closed form (one compiled call), so analysis and simulation share numbers
+    d = np.empty(K.N_DESIGN)
+    K.design_into(a, p, w2, A, B, Ts, METHOD_CODES[method], d)
+    v = d.tolist()
+    return GPIDesign(a=a, p=p, w2=w2, A=A, B=B,
+                     gamma=(v[K.D_GAMMA2], v[K.D_GAMMA1], v[K.D_GAMMA0]),
+                     alpha=(v[K.D_ALPHA3], v[K.D_ALPHA2], v[K.D_ALPHA1], v[K.D_ALPHA0]),
+                     sample_time=Ts, method=method, vector=d)

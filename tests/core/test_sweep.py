@@ -1,0 +1,49 @@
+"""sweep_metrics: packed arrays built directly, every cell equal to simulate's metrics."""
+
+import numpy as np
+import pytest
+
+from flexarm_core import Scenario, ScenarioError, batch_metrics, simulate, sweep_metrics
+
+
+def test_a_pole_grid_equals_simulate_cell_by_cell():
+    base = Scenario().replace(**{"sensors.torque_noise": 0.002})
+    A, P = np.meshgrid(np.linspace(6.0, 30.0, 4), np.linspace(80.0, 700.0, 3))
+    res = sweep_metrics(base, {"controller.outer_pole": A.ravel(),
+                               "controller.inner_pole": P.ravel()})
+    assert len(res) == 12
+    for i, (a, p) in enumerate(zip(A.ravel(), P.ravel(), strict=True)):
+        ref = simulate(base.replace(**{"controller.outer_pole": float(a),
+                                       "controller.inner_pole": float(p)})).metrics
+        assert res.row(i) == ref
+        assert res.stable[i] == ref["stable"]
+        assert res.values["rms_error"][i] == ref["rms_error"]
+    assert res.stable.any() and not res.stable.all()  # p = 700 is past the edge
+
+
+def test_mixed_fields_and_a_slow_path_field_equal_batch_metrics():
+    base = Scenario()
+    cols = {"controller.discretization": ["zoh", "foh", "euler"],
+            "controller.anti_windup": [True, False, True],
+            "plant.tip_mass": [0.02, 0.05, 0.1],
+            "sensors.seed": [1, 2, 3],
+            "duration": [1.0, 2.0, 1.5]}
+    res = sweep_metrics(base, cols)
+    scs = [base.replace(**{k: v[i] for k, v in cols.items()}) for i in range(3)]
+    assert res.rows() == batch_metrics(scs)
+
+
+@pytest.mark.parametrize("path,values", [("controller.inner_pole", [100.0, -1.0]),
+                                         ("plant.tip_mass", [0.03, float("nan")]),
+                                         ("controller.discretization", ["tustin", "matched"]),
+                                         ("controller.computation_delay", [0, 2])])
+def test_bad_values_name_their_field(path, values):
+    with pytest.raises(ScenarioError) as e:
+        sweep_metrics(Scenario(), {path: values})
+    assert e.value.field == path
+
+
+def test_unequal_columns_are_refused():
+    with pytest.raises(ScenarioError) as e:
+        sweep_metrics(Scenario(), {"plant.tip_mass": [0.1, 0.2], "controller.outer_pole": [3.0]})
+    assert e.value.field == "columns"
