@@ -6,9 +6,9 @@ import asyncio
 import concurrent.futures
 import contextlib
 import logging
-import re
 import uuid
-from typing import Any
+from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import orjson
@@ -17,27 +17,34 @@ from pydantic import ValidationError
 
 from flexarm_core import ScenarioError
 
+from ..deps import PoolDep, SettingsDep, ViewerDep
 from ..errors import validation_payload
 from ..limits import json_depth_exceeds
 from ..origin import origin_allowed
 from ..payloads import dumps, encode_stream
 from ..schemas import ScenarioModel, to_scenario
 from ..settings import Settings
+from ..tabs import TAB_RE, TAB_RULE
 from .common import check_limits
+
+if TYPE_CHECKING:
+    from ..viewer import ArmViewer
 
 router = APIRouter(tags=["stream"])
 log = logging.getLogger("flexarm.stream")
-TAB_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 MAX_ID = 128
 
 
 class Stream:
     """One websocket: receives commands, runs at most one simulation stream at a time."""
 
-    def __init__(self, ws: WebSocket, tab: str, settings: Settings) -> None:
+    def __init__(self, ws: WebSocket, tab: str, settings: Settings, pool: ThreadPoolExecutor,
+                 viewer: ArmViewer | None) -> None:
         self.ws = ws
         self.tab = tab
         self.settings = settings
+        self.pool = pool
+        self.viewer = viewer
         self.task: asyncio.Task[None] | None = None
         self.send_lock = asyncio.Lock()
         self.closed = False
@@ -117,8 +124,7 @@ class Stream:
             await self.cancel()
             await self.send(dumps({"type": "cancelled", "id": self.last_id}))
         elif kind == "replay":
-            viewer = getattr(self.ws.app.state, "viewer", None)
-            ok = viewer is not None and viewer.replay(self.tab)
+            ok = self.viewer is not None and self.viewer.replay(self.tab)
             if ok:
                 await self.send(dumps({"type": "replay", "id": self.last_id}))
             else:
@@ -128,7 +134,7 @@ class Stream:
         else:
             await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
 
-    def play(self, viewer: Any, result: Any, sc: Any) -> None:
+    def play(self, viewer: ArmViewer, result: Any, sc: Any) -> None:
         """The run on this tab's 3D arm. A diverged run ends in NaN (the simulator stops past
         1e6 rad) and the viewer refuses non-finite samples: play the finite part. The 3D view is
         a side show: whatever it refuses, the run's frames and its done still go out."""
@@ -138,7 +144,8 @@ class Stream:
         if n == 0:
             return
         try:
-            viewer.play(self.tab, *(a[:n] for a in series), tip_mass=sc.plant.tip_mass,
+            t, theta_m, theta_t, theta_ref = (a[:n] for a in series)
+            viewer.play(self.tab, t, theta_m, theta_t, theta_ref, tip_mass=sc.plant.tip_mass,
                         length=sc.plant.length)
         except ValueError as e:
             log.warning("3D view: run not played: %s", e)
@@ -162,14 +169,12 @@ class Stream:
             if self.inflight is not None and not self.inflight.done():
                 with contextlib.suppress(Exception):
                     await asyncio.wrap_future(self.inflight)
-            self.inflight = self.ws.app.state.pool.submit(encode_stream, sc, run_id,
-                                                          self.settings.stream_chunk)
+            self.inflight = self.pool.submit(encode_stream, sc, run_id, self.settings.stream_chunk)
             result, frames = await asyncio.wrap_future(self.inflight)
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
-            viewer = getattr(self.ws.app.state, "viewer", None)
-            if viewer is not None:
-                self.play(viewer, result, sc)
+            if self.viewer is not None:
+                self.play(self.viewer, result, sc)
             t0 = loop.time()
             chunk = self.settings.stream_chunk
             n = result.signals.shape[1]
@@ -194,22 +199,21 @@ class Stream:
 
 
 @router.websocket("/api/v1/stream")
-async def stream(ws: WebSocket) -> None:
-    st = ws.app.state
-    settings: Settings = st.settings
+async def stream(ws: WebSocket, settings: SettingsDep, pool: PoolDep, viewer: ViewerDep) -> None:
+    st = ws.app.state  # the open-streams count, this router's own bookkeeping
     tab = ws.query_params.get("tab") or uuid.uuid4().hex
     if not origin_allowed(ws.headers, settings.cors_origins):
         await ws.close(code=1008, reason="origin: cross-site pages may not open streams")
         return
     if not TAB_RE.match(tab):
-        await ws.close(code=1008, reason="tab: 1-64 characters A-Z a-z 0-9 _ -")
+        await ws.close(code=1008, reason=f"tab: {TAB_RULE}")
         return
     if st.streams >= settings.max_streams:
         await ws.close(code=1013, reason="too many streams; try again later")
         return
     await ws.accept()
     st.streams += 1
-    s = Stream(ws, tab, settings)
+    s = Stream(ws, tab, settings, pool, viewer)
     s.receiver = asyncio.current_task()
     try:
         while not s.closed:

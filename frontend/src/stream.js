@@ -95,6 +95,9 @@ export class Stream {
   }
 }
 
+/** The tab-id pattern: the same as the server's app.tabs.TAB_PATTERN (a test checks they agree). */
+export const TAB_ID_RE = /^[A-Za-z0-9_-]{1,64}$/;
+
 /** A random id for this browser tab, kept in sessionStorage (reloads keep it). */
 export function getTabId(storage, random = Math.random) {
   const KEY = 'flexarm.tabId';
@@ -104,7 +107,7 @@ export function getTabId(storage, random = Math.random) {
   } catch {
     id = null;
   }
-  if (!id || !/^[A-Za-z0-9_-]{4,64}$/.test(id)) {
+  if (!id || !TAB_ID_RE.test(id)) {
     id = newTabId(random);
     try {
       storage?.setItem(KEY, id);

@@ -94,7 +94,7 @@ def test_the_wheel_installs_into_a_fresh_venv_and_serves_everything(tmp_path: Pa
     assert "app/static/index.html" in names
     assets = re.findall(r'(?:src|href)="/(assets/[^"]+)"', index.read_text())
     assert assets and all(f"app/static/{a}" in names for a in assets), assets
-    assert "app/viewer.py" in names and "flexarm_core/kernel.py" in names
+    assert "app/viewer/__init__.py" in names and "flexarm_core/kernel.py" in names
     assert not any(n.startswith(("tests/", "frontend/", "benchmarks/")) for n in names)
     assert not any("__pycache__" in n or n.endswith((".nbi", ".nbc")) for n in names)
 
