@@ -28,10 +28,11 @@ frontend/node_modules/.package-lock.json: frontend/package.json frontend/package
 $(FRONTEND_STAMP): frontend/node_modules/.package-lock.json $(FRONTEND_SRC)
 	cd frontend && npm run build
 
-lint: install
+lint: install frontend
 	$(BIN)/ruff check flexarm_core app tests benchmarks
 	$(BIN)/mypy
 	$(BIN)/hadolint Dockerfile
+	cd frontend && npm run -s lint && npm run -s typecheck
 
 unit-frontend: frontend
 	cd frontend && npm test

@@ -57,7 +57,7 @@ export class AnalysisView {
       ],
       hooks: { draw: [(u) => this._drawRef(u, title === 'Magnitude' ? 0 : -180)] },
     });
-    const empty = [[], [], [], []];
+    const empty = /** @type {uPlot.AlignedData} */ ([[], [], [], []]);
     this.bodeMag = new uPlot(bodeOpts('Magnitude', 'dB', 200), empty, r.querySelector('#bode-mag'));
     this.bodePhase = new uPlot(bodeOpts('Phase', 'deg', 200), empty, r.querySelector('#bode-phase'));
     this.sweepPlot = new uPlot(

@@ -23,6 +23,12 @@ export function errorDetail(body, status) {
   return { detail: JSON.stringify(body), field: null };
 }
 
+/**
+ * One JSON request to the API; throws ApiError (status, detail, field) on a non-2xx answer.
+ * @param {string} path
+ * @param {{method?: string, body?: unknown, signal?: AbortSignal}} [options]
+ * @returns {Promise<any>} the decoded JSON body
+ */
 export async function api(path, { method = 'GET', body, signal } = {}) {
   const init = { method, signal, headers: {} };
   if (body !== undefined) {

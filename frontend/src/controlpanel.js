@@ -6,7 +6,8 @@ import { scheduleRun } from './runcontrol.js';
 import { ctx, state } from './state.js';
 import { DEFAULT_SCENARIO, clone, valuesFromScenario } from './scenario.js';
 
-export const ctlEls = {}; // path -> {row, range, num, def}
+/** @type {Record<string, {row: HTMLElement, range: HTMLInputElement, num: HTMLInputElement, def: import('./controls.js').ControlDef}>} */
+export const ctlEls = {};
 
 export function buildControls() {
   const root = $('#controls');
@@ -26,8 +27,8 @@ export function buildControls() {
         </div>
         <input type="range" id="${id}" name="${def.path}" min="${def.min}" max="${def.max}" step="${def.step}" title="${def.help}" />`;
       sec.appendChild(row);
-      const range = row.querySelector('input[type=range]');
-      const num = row.querySelector('input[type=number]');
+      const range = /** @type {HTMLInputElement} */ (row.querySelector('input[type=range]'));
+      const num = /** @type {HTMLInputElement} */ (row.querySelector('input[type=number]'));
       ctlEls[def.path] = { row, range, num, def };
       range.addEventListener('input', () => onControl(def.path, Number(range.value), 'range'));
       num.addEventListener('input', () => onNumber(def.path));
@@ -51,16 +52,16 @@ export function buildControls() {
     }
     root.appendChild(sec);
   }
-  $('[name="controller.discretization"]').addEventListener('change', (e) => onControl('controller.discretization', e.target.value));
-  $('[name="controller.anti_windup"]').addEventListener('change', (e) => onControl('controller.anti_windup', e.target.checked));
+  $('[name="controller.discretization"]').addEventListener('change', (e) => onControl('controller.discretization', /** @type {HTMLInputElement} */ (e.target).value));
+  $('[name="controller.anti_windup"]').addEventListener('change', (e) => onControl('controller.anti_windup', /** @type {HTMLInputElement} */ (e.target).checked));
   $('[name="lock_mass"]').addEventListener('change', (e) => {
-    state.lockMass = e.target.checked;
+    state.lockMass = /** @type {HTMLInputElement} */ (e.target).checked;
     if (state.lockMass) state.values['controller.design_tip_mass'] = state.values['plant.tip_mass'];
     syncControls();
     scheduleRun();
   });
   $('[name="realtime"]').addEventListener('change', (e) => {
-    state.realtime = e.target.checked;
+    state.realtime = /** @type {HTMLInputElement} */ (e.target).checked;
     scheduleRun();
   });
 }

@@ -2,6 +2,13 @@
 // `name` is the field path), grouped as on the page. UI ranges are practical, narrower than the
 // API's validation bounds (GET /api/v1/fields), which the number boxes respect.
 
+/**
+ * One numeric control: a slider over [min, max] in steps of `step`, for the field at `path`.
+ * @typedef {{path: string, label: string, sym?: string, unit: string, min: number, max: number,
+ *   step: number, help: string}} ControlDef
+ */
+
+/** @type {{title: string, controls: ControlDef[]}[]} */
 export const CONTROL_GROUPS = [
   {
     title: 'Controller',

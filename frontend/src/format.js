@@ -45,7 +45,7 @@ function sPower(k) {
  * Trailing zero coefficients are factored out as a power of s: [1, 424.85, 0] -> "s (s + 424.85)".
  */
 export function fmtPoly(coeffs) {
-  let c = Array.from(coeffs ?? [], Number);
+  const c = Array.from(coeffs ?? [], Number);
   // strip leading zeros
   while (c.length > 1 && c[0] === 0) c.shift();
   let k = 0;

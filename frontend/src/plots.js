@@ -21,6 +21,7 @@ function axisSize(u, values, axisIdx, cycleNum) {
 }
 
 export class TimePlots {
+  /** @param {HTMLElement} root */
   constructor(root) {
     this.root = root;
     this.plots = [];
@@ -36,7 +37,7 @@ export class TimePlots {
       card.dataset.plot = spec.key;
       card.innerHTML = `<header><h3>${spec.title}</h3><span class="fig">${spec.fig}</span><span class="unit">[${spec.unit}]</span></header><div class="plot-body"></div>`;
       root.appendChild(card);
-      const body = card.querySelector('.plot-body');
+      const body = /** @type {HTMLElement} */ (card.querySelector('.plot-body'));
       const u = new uPlot(this._opts(spec, body.clientWidth || 600), plotData(spec, this._ctx), body);
       const line = document.createElement('div');
       line.className = 'time-cursor';

@@ -3,6 +3,13 @@
 import { ALL_PATHS } from './controls.js';
 import { DEFAULT_SCENARIO, buildScenario, clone, valuesFromScenario } from './scenario.js';
 
+/**
+ * What the controls say: the preset, its scenario (`base`), the controls' values by field path.
+ * @typedef {{preset: string, base: Record<string, any>, values: Record<string, any>,
+ *   lockMass: boolean, realtime: boolean}} DashState
+ */
+
+/** @type {DashState} */
 export const state = {
   preset: 'paper',
   base: clone(DEFAULT_SCENARIO), // the preset's scenario; controls are written over it
@@ -11,6 +18,24 @@ export const state = {
   realtime: false,
 };
 
+/**
+ * The latest run and what is drawn beside it.
+ * @typedef {object} RunState
+ * @property {number} seq runs sent by this tab
+ * @property {string | null} latestId id of the latest run sent (frames of others are dropped)
+ * @property {Record<string, any> | null} latestScenario
+ * @property {number} sentAt performance.now() when it was sent
+ * @property {import('./runbuffer.js').RunBuffer | null} current
+ * @property {{key: string, buf: import('./runbuffer.js').RunBuffer} | null} ideal
+ * @property {AbortController | null} idealAbort
+ * @property {string | null} idealPending
+ * @property {import('./runbuffer.js').RunBuffer | null} baseline
+ * @property {{metrics: Record<string, any>, scenario: object} | null} shown
+ * @property {number | null} cursorStart
+ * @property {number} cursorEnd
+ */
+
+/** @type {RunState} */
 export const run = {
   seq: 0,
   latestId: null,
@@ -27,6 +52,19 @@ export const run = {
 };
 
 /** What boot() builds or fetches, shared by the modules (assigned once, read everywhere). */
+/**
+ * @typedef {object} Ctx
+ * @property {{name: string, title?: string, description?: string, scenario: object}[]} presets
+ * @property {Record<string, {path?: string, gt?: number, ge?: number, lt?: number, le?: number,
+ *   doc?: string, unit?: string}>} fieldBounds
+ * @property {import('./stream.js').Stream | null} stream
+ * @property {string | null} tabId
+ * @property {import('./plots.js').TimePlots | null} plots
+ * @property {import('./analysis.js').AnalysisView | null} analysis
+ * @property {'connecting' | 'open' | 'closed'} connState
+ */
+
+/** @type {Ctx} */
 export const ctx = {
   presets: [],
   fieldBounds: {}, // path -> {gt, ge, lt, le} from GET /api/v1/fields

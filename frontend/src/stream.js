@@ -17,6 +17,10 @@ export function streamUrl(loc, tabId) {
 }
 
 export class Stream {
+  /**
+   * @param {string} url
+   * @param {{onMessage?: (msg: any) => void, onStatus?: (state: 'connecting' | 'open' | 'closed') => void}} [handlers]
+   */
   constructor(url, { onMessage, onStatus } = {}) {
     this.url = url;
     this.onMessage = onMessage ?? (() => {});
@@ -101,7 +105,7 @@ export const TAB_ID_RE = /^[A-Za-z0-9_-]{1,64}$/;
 /** A random id for this browser tab, kept in sessionStorage (reloads keep it). */
 export function getTabId(storage, random = Math.random) {
   const KEY = 'flexarm.tabId';
-  let id = null;
+  let id;
   try {
     id = storage?.getItem(KEY);
   } catch {

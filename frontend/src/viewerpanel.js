@@ -23,7 +23,7 @@ export function mountViewer(frame, tabId) {
     hideViserChrome(frame.contentWindow);
   });
   $('[name="viewer_rate"]').addEventListener('change', (e) => {
-    viewer.mode = e.target.value;
+    viewer.mode = /** @type {HTMLInputElement} */ (e.target).value;
     updateCap();
   });
   if (viewer.software) $('[name="viewer_rate"] option[value="auto"]').textContent = '3D: auto (capped)';
