@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .fields import spec
+from .fields import ScenarioError, spec
 
 DISCRETIZATIONS = ("tustin", "zoh", "foh", "backward_diff", "euler")
 
@@ -39,6 +39,12 @@ class PlantParams:
         Reduction ratio n [-]; the motor-shaft angle is n * theta_m.
     voltage_limit : float
         Servo-amplifier input range u_max [V].
+    beam_mass : float
+        Mass of the uniform beam rho A L [kg] (SPEC 8). 0: the paper's massless beam.
+    modes : int
+        Flexible modes of the true plant, 1..4 (more than one needs a beam with mass).
+    damping_ratio : float
+        Modal structural damping zeta of every flexible mode [-].
     """
 
     tip_mass: float = spec(0.03, unit="kg", doc="true tip mass m", ge=1e-4, le=100)
@@ -50,6 +56,22 @@ class PlantParams:
     motor_constant: float = spec(0.21, unit="N m/V", doc="motor constant k", ge=1e-4, le=100)
     gear_ratio: float = spec(50.0, unit="-", doc="gear reduction ratio n", ge=1, le=1000)
     voltage_limit: float = spec(10.0, unit="V", doc="voltage limit u_max", ge=1e-3, le=1000)
+    beam_mass: float = spec(0.0, unit="kg", doc="beam mass rho A L (0: massless, one mode)", ge=0,
+                            le=100)
+    modes: int = spec(1, unit="-", doc="flexible modes of the true plant", ge=1, le=4)
+    damping_ratio: float = spec(0.0, unit="-", doc="modal structural damping ratio", ge=0, le=0.5)
+
+    def __post_init__(self) -> None:
+        if self.modes > 1 and self.beam_mass <= 0.0:
+            raise ScenarioError(
+                "plant.modes", f"a massless beam with a point mass has one mode, got {self.modes} "
+                "(give plant.beam_mass > 0 for higher modes)")
+
+    @property
+    def paper_beam(self) -> bool:
+        """The paper's massless, undamped one-mode beam (the original one-mode kernel runs it;
+        anything else runs the modal plant of SPEC 8)."""
+        return self.beam_mass == 0.0 and self.damping_ratio == 0.0
 
     @property
     def flexural_rigidity(self) -> float:

@@ -40,7 +40,8 @@ class Reference:
     Parameters
     ----------
     moves : tuple of Move
-        Non-overlapping moves in time order (waypoints).
+        Non-overlapping moves in time order (waypoints); none: the tip is held at `initial`
+        (e.g. while loads act, SPEC 8).
     initial : float
         Tip angle before the first move [rad] (the arm starts at rest at 0).
     """
@@ -49,8 +50,6 @@ class Reference:
     initial: float = 0.0
 
     def __post_init__(self) -> None:
-        if not self.moves:
-            raise ScenarioError("reference.moves", "needs at least one move")
         if len(self.moves) > MAX_MOVES:
             raise ScenarioError("reference.moves", f"at most {MAX_MOVES} moves, got {len(self.moves)}")
         for i in range(1, len(self.moves)):
@@ -92,7 +91,9 @@ class Reference:
 
     @property
     def end_time(self) -> float:
-        """When the last move ends [s]."""
+        """When the last move ends [s] (0 without moves)."""
+        if not self.moves:
+            return 0.0
         return self.moves[-1].start + self.moves[-1].duration
 
     def evaluate(self, t: np.ndarray | float) -> np.ndarray:

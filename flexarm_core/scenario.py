@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from .disturbances import Disturbance, disturbances_from_list
 from .fields import ScenarioError, check_field, check_number, spec
 from .params import ControllerParams, PlantParams, SensorParams
 from .reference import Reference
@@ -39,6 +40,8 @@ class Scenario:
         Simulated time [s]; samples at t = 0, Ts, ..., duration.
     sample_time : float
         Control period Ts [s].
+    disturbances : tuple of Disturbance
+        Loads at the tip or on the hub (SPEC 8), at most 16.
     """
 
     controller: ControllerParams = field(default_factory=ControllerParams)
@@ -47,6 +50,7 @@ class Scenario:
     reference: Reference = field(default_factory=Reference)
     duration: float = spec(3.0, unit="s", doc="simulated time", gt=0, le=MAX_DURATION)
     sample_time: float = spec(0.002, unit="s", doc="control period Ts", ge=1e-5, le=0.1)
+    disturbances: tuple[Disturbance, ...] = ()
 
     def __post_init__(self) -> None:
         n = self.n_samples
@@ -75,7 +79,7 @@ class Scenario:
             data = {}
         if not isinstance(data, dict):
             raise ScenarioError("scenario", f"must be an object, got {type(data).__name__}")
-        known = {*(_SECTIONS), "reference", *(_TOP_META)}
+        known = {*(_SECTIONS), "reference", "disturbances", *(_TOP_META)}
         for key in data:
             if key not in known:
                 raise ScenarioError(key, f"unknown field (known: {', '.join(sorted(known))})")
@@ -83,6 +87,7 @@ class Scenario:
             name: build(klass, data.get(name), name) for name, klass in _SECTIONS.items()
         }
         kwargs["reference"] = Reference.from_dict(data.get("reference"))
+        kwargs["disturbances"] = disturbances_from_list(data.get("disturbances"))
         for name, meta in _TOP_META.items():
             if name in data:
                 kwargs[name] = check_number(name, data[name], meta)
@@ -93,6 +98,7 @@ class Scenario:
         out["reference"] = self.reference.to_dict()
         out["duration"] = self.duration
         out["sample_time"] = self.sample_time
+        out["disturbances"] = [d.to_dict() for d in self.disturbances]
         return out
 
     def replace(self, **changes: Any) -> Scenario:

@@ -10,12 +10,16 @@ from typing import Any
 import numpy as np
 
 from . import kernel as _kernel
+from . import kernel_modal as _kernel_modal
 from .design import GPIDesign, design_gpi
+from .disturbances import Disturbance, disturbances_array, disturbances_from_list
+from .modal_plant import modal_plant
 from .params import PlantParams
 from .reference import Move, Reference
 from .scenario import MAX_SAMPLES, Scenario
 
 K: Any = _kernel  # numba dispatchers, untyped for mypy
+KM: Any = _kernel_modal
 
 SIGNALS = ("t", "theta_t_ref", "theta_t", "theta_m_ref", "theta_mr", "theta_m", "error", "u",
            "gamma")
@@ -50,11 +54,26 @@ class SimulationResult:
     metrics : dict
         SPEC 4 metrics (None where undefined), plus ``stable``, ``spectral_radius`` and
         ``diverged``.
+    plant_state : ndarray or None
+        The modal plant's state X = [theta, q_1..q_N, theta', q_1'..q_N'] per sample
+        (2 (N + 1), n) [rad, m, rad/s, m/s]; None for the paper's one-mode kernel.
     """
 
     scenario: Scenario
     signals: np.ndarray = field(repr=False)  # (9, n) in SIGNALS order
     metrics: dict[str, Any]
+    plant_state: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def modal(self) -> np.ndarray:
+        """Modal coordinates q_i per sample (N, n) [m]: from the modal plant's state, or for
+        the paper's beam the tip deflection L (theta_t - theta_m) (its one shape has
+        phi(L) = 1)."""
+        if self.plant_state is not None:
+            nq = self.plant_state.shape[0] // 2
+            return self.plant_state[1:nq]
+        i_t, i_m = SIGNALS.index("theta_t"), SIGNALS.index("theta_m")
+        return (self.scenario.plant.length * (self.signals[i_t] - self.signals[i_m]))[None, :]
 
     def __getattr__(self, name: str) -> np.ndarray:
         if name in SIGNALS:
@@ -79,12 +98,15 @@ def pack(scenario: Scenario, design: GPIDesign | None = None) -> tuple[np.ndarra
     pl, co, se = scenario.plant, scenario.controller, scenario.sensors
     d = design or design_gpi(pl, co, scenario.sample_time)
     bo, ao, bi, ai = d.discrete_coefficients()
+    mv = scenario.reference.as_array()
+    if mv.shape[0] == 0:  # no move: the tip held at its initial angle (a move of zero size)
+        mv = np.array([[scenario.reference.initial, scenario.reference.initial, 0.0, 1.0]])
     p = np.array([
         pl.motor_inertia, pl.viscous_friction, pl.motor_constant, pl.gear_ratio, pl.length,
         pl.stiffness, pl.tip_mass, pl.coulomb_friction, pl.voltage_limit, scenario.sample_time,
         se.encoder_resolution, d.w2, float(co.anti_windup), 0.0,
     ])
-    return p, bo, ao, bi, ai, scenario.reference.as_array()
+    return p, bo, ao, bi, ai, mv
 
 
 def spectral_radius(F: np.ndarray) -> np.ndarray:
@@ -115,6 +137,8 @@ def simulate(scenario: Scenario | dict[str, Any] | None = None) -> SimulationRes
     Releases the GIL while it runs, so threads simulate in parallel.
     """
     sc = _as_scenario(scenario)
+    if _needs_modal(sc):
+        return _simulate_modal(sc)
     p, bo, ao, bi, ai, mv = pack(sc)
     n = sc.n_samples
     out = np.empty((K.N_SIGNALS, n))
@@ -128,11 +152,42 @@ def simulate(scenario: Scenario | dict[str, Any] | None = None) -> SimulationRes
     return SimulationResult(sc, out, metrics_dict(met, srad, diverged))
 
 
+def _needs_modal(sc: Scenario) -> bool:
+    return not sc.plant.paper_beam or bool(sc.disturbances)
+
+
+def _simulate_modal(sc: Scenario, u_open: np.ndarray | None = None) -> SimulationResult:
+    """The modal plant of SPEC 8 (beam mass, N modes, damping, loads) in its compiled loop."""
+    p, bo, ao, bi, ai, mv = pack(sc)
+    mp = modal_plant(sc.plant, sc.sample_time)
+    n = sc.n_samples if u_open is None else u_open.size
+    out = np.empty((K.N_SIGNALS, n))
+    states = np.empty((mp.A.shape[0], n))
+    noise = K.noise_sequence(sc.sensors.seed, n, sc.sensors.torque_noise)
+    mvc = [np.ascontiguousarray(mv[:, j]) for j in range(4)]
+    if u_open is not None:
+        p[13] = 1.0
+    dist = disturbances_array(sc.disturbances)
+    diverged = KM.run_loop_modal(p, bo, ao, bi, ai, *mvc, noise,
+                                 np.empty(0) if u_open is None else u_open, dist,
+                                 *mp.kernel_args(), out, states)
+    if u_open is not None:
+        return SimulationResult(sc, out, {}, states)
+    met = np.empty(K.N_METRICS)
+    j = K.metrics_move(mv)
+    K.compute_metrics(out, mv[j, 0], mv[j, 1], mv[j, 2], p[8], met)
+    F = KM.modal_loop_matrix(p, bo, ao, bi, ai, mp.Eh, mp.ytht, mp.ygam)
+    srad = float(spectral_radius(F))
+    return SimulationResult(sc, out, metrics_dict(met, srad, diverged), states)
+
+
 def simulate_open_loop(
-    u: np.ndarray, plant: PlantParams | None = None, sample_time: float = 0.002
+    u: np.ndarray, plant: PlantParams | None = None, sample_time: float = 0.002,
+    disturbances: Sequence[Any] = (),
 ) -> SimulationResult:
     """Drive the true plant (friction included) with a voltage sequence u [V], one value per
-    sample held over it (ZOH), no controller; the arm starts at rest at 0.
+    sample held over it (ZOH), no controller; the arm starts at rest at 0. `disturbances`
+    (`Disturbance` objects or their dicts) act as in a scenario.
 
     The reference signals of the result are zero and its metrics empty.
     """
@@ -141,13 +196,23 @@ def simulate_open_loop(
         raise ValueError(f"u must be 2 to {MAX_SAMPLES} finite voltages, got shape {u.shape}")
     sc = Scenario(plant=plant or PlantParams(), sample_time=sample_time,
                   duration=(u.size - 1) * sample_time * (1 + 1e-12),
-                  reference=Reference((Move(to=0.0, start=0.0, duration=1.0),)))
+                  reference=Reference((Move(to=0.0, start=0.0, duration=1.0),)),
+                  disturbances=_as_disturbances(disturbances))
+    if _needs_modal(sc):
+        return _simulate_modal(sc, u)
     p, bo, ao, bi, ai, mv = pack(sc)
     p[13] = 1.0  # open loop: u_open replaces the controller's output
     out = np.empty((K.N_SIGNALS, u.size))
     mvc = [np.ascontiguousarray(mv[:, j]) for j in range(4)]
     K.run_loop(p, bo, ao, bi, ai, *mvc, np.empty(0), u, out)
     return SimulationResult(sc, out, {})
+
+
+def _as_disturbances(items: Sequence[Any]) -> tuple[Disturbance, ...]:
+    if all(isinstance(d, Disturbance) for d in items):
+        return tuple(items)
+    return disturbances_from_list([d.to_dict() if isinstance(d, Disturbance) else d
+                                   for d in items])
 
 
 def _as_scenario(s: Scenario | dict[str, Any] | None) -> Scenario:
@@ -182,19 +247,29 @@ def _run_many(scenarios: Sequence[Scenario], keep: bool) -> tuple[np.ndarray, ..
 def simulate_batch(scenarios: Sequence[Scenario | dict[str, Any]]) -> list[SimulationResult]:
     """Simulate many scenarios on all cores; identical to calling `simulate` on each."""
     scs = [_as_scenario(s) for s in scenarios]
-    if not scs:
-        return []
-    OUT, MET, SRAD, DIV, NS = _run_many(scs, keep=True)
-    return [
-        SimulationResult(s, OUT[i, :, : NS[i]], metrics_dict(MET[i], SRAD[i], DIV[i]))
-        for i, s in enumerate(scs)
-    ]
+    out: list[SimulationResult | None] = [None] * len(scs)
+    fast = [i for i, s in enumerate(scs) if not _needs_modal(s)]
+    if fast:
+        OUT, MET, SRAD, DIV, NS = _run_many([scs[i] for i in fast], keep=True)
+        for j, i in enumerate(fast):
+            out[i] = SimulationResult(scs[i], OUT[j, :, : NS[j]],
+                                      metrics_dict(MET[j], SRAD[j], DIV[j]))
+    for i, s in enumerate(scs):
+        if out[i] is None:  # the modal plant runs one by one (it releases the GIL)
+            out[i] = _simulate_modal(s)
+    return [r for r in out if r is not None]
 
 
 def batch_metrics(scenarios: Sequence[Scenario | dict[str, Any]]) -> list[dict[str, Any]]:
     """Metrics only of many runs (no signals kept): the fast path for sweeps."""
     scs = [_as_scenario(s) for s in scenarios]
-    if not scs:
-        return []
-    _, MET, SRAD, DIV, _ = _run_many(scs, keep=False)
-    return [metrics_dict(MET[i], SRAD[i], DIV[i]) for i in range(len(scs))]
+    out: list[dict[str, Any] | None] = [None] * len(scs)
+    fast = [i for i, s in enumerate(scs) if not _needs_modal(s)]
+    if fast:
+        _, MET, SRAD, DIV, _ = _run_many([scs[i] for i in fast], keep=False)
+        for j, i in enumerate(fast):
+            out[i] = metrics_dict(MET[j], SRAD[j], DIV[j])
+    for i, s in enumerate(scs):
+        if out[i] is None:
+            out[i] = _simulate_modal(s).metrics
+    return [m for m in out if m is not None]
