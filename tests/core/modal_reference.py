@@ -2,6 +2,8 @@
 (scipy solve_ivp, DOP853, event location), written from the Lagrange equations of beam.py
 (mass, stiffness, damping matrices), fed the simulator's ZOH voltages."""
 
+import itertools
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -50,7 +52,7 @@ def integrate_modal(plant: PlantParams, u: np.ndarray, Ts: float, loads=()) -> n
             break
         t0, t1 = i * Ts, (i + 1) * Ts
         cuts = [t0, *[e for e in edges if t0 < e < t1], t1]
-        for a, bnd in zip(cuts[:-1], cuts[1:], strict=True):
+        for a, bnd in itertools.pairwise(cuts):
             th, tt = load_at(0.5 * (a + bnd))
             t = a
             for _ in range(60):
