@@ -28,21 +28,24 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernel import (
-    DIVERGED_LIMIT,
-    S_ERROR,
-    S_GAMMA,
-    S_T,
-    S_THETA_M,
-    S_THETA_M_REF,
-    S_THETA_MR,
-    S_THETA_T,
-    S_THETA_T_REF,
-    S_U,
-    reference_at,
+from .kernel_slots import (
+    D_AI1,
+    D_AI2,
+    D_AO1,
+    D_BI0,
+    D_BI1,
+    D_BI2,
+    D_BO0,
+    D_BO1,
+    P_C,
+    P_KMOT,
+    P_N,
+    W_EVENTS,
+    W_NEWTON,
+    W_PROPAGATIONS,
 )
 
-__all__ = ["MAX_EVENTS_PER_SAMPLE", "expm_aug", "modal_loop_matrix", "run_loop_modal"]
+__all__ = ["MAX_EVENTS_PER_SAMPLE", "expm_aug", "loop_matrices_modal", "step_sample", "unpack"]
 
 MAX_EVENTS_PER_SAMPLE = 16
 MAX_SUBSTEPS = 64  # hub-reversal grid per sample: bounds the work for very stiff high modes
@@ -166,7 +169,7 @@ def _band_gap(e, v, md, const, nGc):
 
 
 @njit(cache=True, error_model="numpy")
-def _first_breakaway(e0, v0, md, const, nGc, tmax, e, v):
+def _first_breakaway(e0, v0, md, const, nGc, tmax, e, v, work):
     """First t in (0, tmax] where the stuck hub's drive leaves [-n Gc, n Gc], or -1."""
     # envelopes of each mode's drive g_i and of its derivative: bounds for all t >= 0
     R = 0.0
@@ -186,6 +189,7 @@ def _first_breakaway(e0, v0, md, const, nGc, tmax, e, v):
         return -1.0
     t = 0.0
     for _ in range(400):
+        work[W_NEWTON] += 1
         _stuck_eval(e0, v0, md, t, e, v)
         G, Gd = _band_gap(e, v, md, const, nGc)
         if G <= 0.0:
@@ -206,6 +210,7 @@ def _first_breakaway(e0, v0, md, const, nGc, tmax, e, v):
                     mid = 0.5 * (lo + hi)
                     if mid <= lo or mid >= hi or hi - lo <= 1e-15 * (1.0 + tmax):
                         break
+                    work[W_NEWTON] += 1
                     _stuck_eval(e0, v0, md, mid, e, v)
                     Gm, _ = _band_gap(e, v, md, const, nGc)
                     if Gm > 0.0:
@@ -244,10 +249,11 @@ def _stuck_propagate(X, nq, md, tt, dt, full, e0, v0, e, v):
 
 @njit(cache=True, error_model="numpy")
 def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn, nGc, tipcoef,
-             W):
+             W, work):
     """Advance the plant by tau with the voltage u and the loads th (hub), tt (tip) held;
     full: tau is a whole sample (the precomputed sub-step exponential applies). Returns the
-    new mode (0 stuck, +-1 moving with that velocity sign). W: work rows (8, nx)."""
+    new mode (0 stuck, +-1 moving with that velocity sign). W: work rows (8, nx); the work done
+    is added to work[W_EVENTS], work[W_NEWTON], work[W_PROPAGATIONS] (the budget)."""
     nx = X.size
     nq = nx // 2
     nm = nq - 1
@@ -269,6 +275,7 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
             if check and abs(drv) > nGc:
                 mode = 1 if drv > 0 else -1
                 events += 1
+                work[W_EVENTS] += 1
                 continue
             tb = -1.0
             if check:
@@ -276,7 +283,7 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
                     qss = md[i, MD_FTIP] * tt / (md[i, MD_W] ** 2)
                     e0[i] = X[1 + i] - qss
                     v0[i] = X[nq + 1 + i]
-                tb = _first_breakaway(e0, v0, md, kn * u + th + tt, nGc, rem, e, v)
+                tb = _first_breakaway(e0, v0, md, kn * u + th + tt, nGc, rem, e, v, work)
             if tb < 0.0:
                 _stuck_propagate(X, nq, md, tt, rem, full and t == 0.0, e0, v0, e, v)
                 t = tau
@@ -286,6 +293,7 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
                 drv = _drive(X, nq, kn, u, th, tt, tipcoef, md)
                 mode = 1 if drv > 0 else -1
                 events += 1
+                work[W_EVENTS] += 1
             continue
         tin = kn * u - nGc * mode + th
         detect = check and nGc > 0.0
@@ -304,6 +312,7 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
                 _apply(Esub, X, tin, tt, xe)
             else:
                 _taylor(A, Bc, X, tin, tt, ds, wmax, xe, t1, t2)
+                work[W_PROPAGATIONS] += 1
             if detect and not (xe[nq] * mode > 0.0):
                 crossed = True
                 break
@@ -329,6 +338,7 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
         s_ = lo_s + (ds - lo_s) * w_lo / (w_lo - w_hi) if w_lo != w_hi else ds
         for _ in range(60):
             _taylor(A, Bc, xs, tin, tt, s_, wmax, xe, t1, t2)
+            work[W_NEWTON] += 1
             w = xe[nq]
             acc_w = Bc[nq, 0] * tin + Bc[nq, 1] * tt
             for jj in range(nx):
@@ -353,6 +363,7 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
         X[nq] = 0.0
         t += s_
         events += 1
+        work[W_EVENTS] += 1
         full = False  # the rest of the sample is off the precomputed grid
         drv = _drive(X, nq, kn, u, th, tt, tipcoef, md)
         if abs(drv) <= nGc:
@@ -390,8 +401,18 @@ def _impulse(X, mode, jimp, value):
 
 
 @njit(cache=True, error_model="numpy")
+def tip_coefficient(md):
+    """1 - sum_i h_i phi_i(L) / (L m_i): the share of a tip torque the stuck hub's friction
+    must hold directly (the rest reaches it through the modes)."""
+    tc = 1.0
+    for i in range(md.shape[0]):
+        tc -= md[i, MD_H] * md[i, MD_FTIP]
+    return tc
+
+
+@njit(cache=True, error_model="numpy")
 def step_sample(X, mode, u, tk, h, dist, A, Bc, Esub, hs, nsub, wmax, md, kn, nGc, tipcoef, jimp,
-                W, brk):
+                W, brk, work):
     """One sample [tk, tk + h] with u held: split at the loads' edges, impulses applied where
     they fall (an impulse belongs to the sample whose [tk - eps, tk + h - eps) holds it)."""
     eps = 1e-9 * h
@@ -424,124 +445,73 @@ def step_sample(X, mode, u, tk, h, dist, A, Bc, Esub, hs, nsub, wmax, md, kn, nG
                     mode = _impulse(X, mode, jimp, dist[i, 3])
         th, tt = _loads(dist, tk + 0.5 * (a + b))
         mode = _advance(X, mode, u, th, tt, b - a, nb == 0, A, Bc, Esub, hs, nsub, wmax, md, kn,
-                        nGc, tipcoef, W)
+                        nGc, tipcoef, W, work)
         a = b
     return mode
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run_loop_modal(p, bo, ao, bi, ai, mv_from, mv_to, mv_start, mv_dur, noise, u_open, dist,
-                   A, Bc, Esub, hs, nsub, wmax, md, jimp, ytht, ygam, out, states):
-    """Simulate one run of the modal plant into out (N_SIGNALS, n) and the plant state into
-    states (nx, n); returns True if it diverged. p, bo, ao, bi, ai as in `kernel.run_loop`."""
-    J, nu, kmot, n = p[0], p[1], p[2], p[3]
-    c, Gc, umax, h, res, w2d = p[5], p[7], p[8], p[9], p[10], p[11]
-    anti_windup = p[12] != 0.0
-    open_loop = p[13] != 0.0
-    A_m = kmot / (n * J)
-    B_m = nu / J
-    kn = kmot * n
-    nGc = n * Gc
-    nx = A.shape[0]
-    nq = nx // 2
-    tipcoef = 1.0
-    for i in range(nq - 1):
-        tipcoef -= md[i, MD_H] * md[i, MD_FTIP]
-    N = out.shape[1]
-    X = np.zeros(nx)
-    W = np.empty((8, nx))
-    brk = np.empty(2 * dist.shape[0] + 2)
-    mode = 0
-    zo = 0.0
-    z1 = 0.0
-    z2 = 0.0
-    r = np.empty(5)
-    has_noise = noise.size == N
-    diverged = False
-    for k in range(N):
-        t = k * h
-        reference_at(t, mv_from, mv_to, mv_start, mv_dur, r)
-        thm_ref = r[0] + r[2] / w2d
-        thm_ref_d = r[1] + r[3] / w2d
-        thm_ref_dd = r[2] + r[4] / w2d
-        uc_ff = (thm_ref_dd + B_m * thm_ref_d) / A_m
-        gam = 0.0
-        tht = 0.0
-        for i in range(nx):
-            gam += ygam[i] * X[i]
-            tht += ytht[i] * X[i]
-        thm_meas = X[0] if res <= 0.0 else np.floor(X[0] / res + 0.5) * res
-        gam_meas = gam + noise[k] if has_noise else gam
-        tht_hat = thm_meas - gam_meas / c
-        e_o = r[0] - tht_hat
-        yo = bo[0] * e_o + zo
-        thmr = thm_ref + yo
-        e_i = thmr - thm_meas
-        vv = bi[0] * e_i + z1
-        u_raw = uc_ff + vv + gam_meas / (kmot * n)
-        if open_loop:
-            u_raw = u_open[k]
-        if not (math.isfinite(u_raw) and abs(X[0]) < DIVERGED_LIMIT and abs(tht) < DIVERGED_LIMIT):
-            diverged = True
-            out[:, k:] = np.nan
-            states[:, k:] = np.nan
-            for kk in range(k, N):
-                out[S_T, kk] = kk * h
-            break
-        u = min(max(u_raw, -umax), umax)
-        zo = bo[1] * e_o - ao[1] * yo
-        v_used = vv + (u - u_raw) if anti_windup else vv
-        z1n = bi[1] * e_i - ai[1] * v_used + z2
-        z2 = bi[2] * e_i - ai[2] * v_used
-        z1 = z1n
-        out[S_T, k] = t
-        out[S_THETA_T_REF, k] = r[0]
-        out[S_THETA_T, k] = tht
-        out[S_THETA_M_REF, k] = thm_ref
-        out[S_THETA_MR, k] = thmr
-        out[S_THETA_M, k] = X[0]
-        out[S_ERROR, k] = r[0] - tht
-        out[S_U, k] = u
-        out[S_GAMMA, k] = gam
-        for i in range(nx):
-            states[i, k] = X[i]
-        if k == N - 1:
-            break
-        mode = step_sample(X, mode, u, t, h, dist, A, Bc, Esub, hs, nsub, wmax, md, kn, nGc,
-                           tipcoef, jimp, W, brk)
-    return diverged
+def unpack(MP):
+    """Views of the flat modal-plant vector built by `modal_plant.ModalPlant.flat`:
+    (nx, nsub, hs, wmax, A, Bc, Esub, Eh, md, jimp, ytht, ygam); nx = 0 for an empty MP."""
+    if MP.size == 0:
+        z2 = np.zeros((0, 0))
+        z1 = np.zeros(0)
+        return 0, 1, 1.0, 0.0, z2, np.zeros((0, 2)), z2, z2, np.zeros((0, N_MD)), z1, z1, z1
+    nx = int(MP[0])
+    nsub = int(MP[1])
+    hs = MP[2]
+    wmax = MP[3]
+    na = nx + 2
+    nm = nx // 2 - 1
+    o = 4
+    A = MP[o:o + nx * nx].copy().reshape((nx, nx))
+    o += nx * nx
+    Bc = MP[o:o + 2 * nx].copy().reshape((nx, 2))
+    o += 2 * nx
+    Esub = MP[o:o + na * na].copy().reshape((na, na))
+    o += na * na
+    Eh = MP[o:o + na * na].copy().reshape((na, na))
+    o += na * na
+    md = MP[o:o + nm * N_MD].copy().reshape((nm, N_MD))
+    o += nm * N_MD
+    jimp = MP[o:o + nx].copy()
+    o += nx
+    ytht = MP[o:o + nx].copy()
+    o += nx
+    ygam = MP[o:o + nx].copy()
+    return nx, nsub, hs, wmax, A, Bc, Esub, Eh, md, jimp, ytht, ygam
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def modal_loop_matrix(p, bo, ao, bi, ai, Eh, ytht, ygam):
-    """Closed-loop matrix of the linearised sampled-data loop with the modal plant (no
-    friction or saturation, perfect sensors): state [X (nx), outer state, inner states (2)].
-    Eh: the plant's augmented exponential over one sample (columns nx: hub force, nx+1: tip).
-    The controller's tip estimate theta_m - Gamma/c is not theta_t here: spillover shows."""
-    kmot, n, c = p[2], p[3], p[5]
-    nx = ytht.size
+def loop_matrices_modal(P, d, MP):
+    """`kernel_loop.loop_matrices` for the modal plant: s_{k+1} = Phi s_k + Gam u_applied_k,
+    u_computed_k = K . s_k, state s = [X (nx), outer filter state, inner filter states (2)],
+    no friction or saturation, perfect sensors, references zero. The controller's tip
+    estimate theta_m - Gamma/c is not theta_t here: the spillover of the higher modes shows."""
+    kmot, n, c = P[P_KMOT], P[P_N], P[P_C]
+    nx, _, _, _, _, _, _, Eh, _, _, _, ygam = unpack(MP)
     m = nx + 3
     e_o = np.zeros(m)
     e_o[0] = -1.0
     for i in range(nx):
         e_o[i] += ygam[i] / c
-    yo = bo[0] * e_o
+    yo = d[D_BO0] * e_o
     yo[nx] += 1.0
     e_i = yo.copy()
     e_i[0] -= 1.0
-    v = bi[0] * e_i
+    v = d[D_BI0] * e_i
     v[nx + 1] += 1.0
-    u = v.copy()
+    K = v.copy()
     for i in range(nx):
-        u[i] += ygam[i] / (kmot * n)
-    F = np.zeros((m, m))
+        K[i] += ygam[i] / (kmot * n)  # the torque compensation Gamma / (k n)
+    Phi = np.zeros((m, m))
+    Gam = np.zeros(m)
     for i in range(nx):
-        F[i, :nx] += Eh[i, :nx]
-        F[i, :] += Eh[i, nx] * (kmot * n) * u
-    F[nx, :] = bo[1] * e_o - ao[1] * yo
-    F[nx + 1, :] = bi[1] * e_i - ai[1] * v
-    F[nx + 1, nx + 2] += 1.0
-    F[nx + 2, :] = bi[2] * e_i - ai[2] * v
-    return F
-
-
+        Phi[i, :nx] = Eh[i, :nx]
+        Gam[i] = Eh[i, nx] * (kmot * n)
+    Phi[nx, :] = d[D_BO1] * e_o - d[D_AO1] * yo
+    Phi[nx + 1, :] = d[D_BI1] * e_i - d[D_AI1] * v
+    Phi[nx + 1, nx + 2] += 1.0
+    Phi[nx + 2, :] = d[D_BI2] * e_i - d[D_AI2] * v
+    return Phi, Gam, K

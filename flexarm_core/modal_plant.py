@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -62,10 +62,14 @@ class ModalPlant:
     ytht: np.ndarray
     ygam: np.ndarray
 
-    def kernel_args(self) -> tuple[Any, ...]:
-        """(A, Bc, Esub, hs, nsub, wmax, md, jimp, ytht, ygam) in `run_loop_modal`'s order."""
-        return (self.A, self.Bc, self.Esub, self.hs, self.nsub, self.wmax, self.md, self.jimp,
-                self.ytht, self.ygam)
+    @cached_property
+    def flat(self) -> np.ndarray:
+        """Everything as one float vector, the compiled loop's MP argument (unpacked by
+        `kernel_modal.unpack`): [nx, nsub, hs, wmax, A, Bc, Esub, Eh, md, jimp, ytht, ygam]."""
+        nx = self.A.shape[0]
+        return np.concatenate([[nx, self.nsub, self.hs, self.wmax], self.A.ravel(),
+                               self.Bc.ravel(), self.Esub.ravel(), self.Eh.ravel(),
+                               self.md.ravel(), self.jimp, self.ytht, self.ygam])
 
 
 @lru_cache(maxsize=256)

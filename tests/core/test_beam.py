@@ -1,6 +1,7 @@
 """The beam with mass and N modes (SPEC 8): frequencies against the exact continuum equations,
 the one-mode path untouched, exact stick-slip against an independent integrator, energy."""
 
+import itertools
 import math
 
 import control
@@ -12,10 +13,9 @@ from flexarm_core import PlantParams, Scenario, ScenarioError, design_gpi, simul
 from flexarm_core import kernel as K
 from flexarm_core.beam import clamped_frequencies, free_frequencies, modal_beam
 from flexarm_core.modal_plant import modal_plant
-from flexarm_core.simulator import _simulate_modal, pack
+from flexarm_core.simulator import pack, pack_plant
 
 from .modal_reference import integrate_modal
-from .reference_integrator import integrate
 
 ROD = {"plant.beam_mass": 0.0095, "plant.modes": 3, "plant.damping_ratio": 0.01}
 
@@ -83,7 +83,7 @@ def test_more_modes_converge_to_the_continuum_with_the_hub_free():
         assert np.all(f >= exact[:n] * (1 - 1e-12))  # Rayleigh-Ritz: from above
         errs.append(f[0] / exact[0] - 1)
     assert errs[0] > 5e-3  # one mode is visibly off ...
-    assert all(e1 < e0 for e0, e1 in zip(errs, errs[1:], strict=False))  # ... and it converges
+    assert all(e1 < e0 for e0, e1 in itertools.pairwise(errs))  # ... and it converges
     np.testing.assert_allclose(free_frequencies(PlantParams(modes=4, **kw))[:3], exact[:3],
                                rtol=1e-4)
     # the real hub (J n^2 = 0.17 kg m^2) is nearly a clamp for the rod
@@ -106,15 +106,24 @@ def test_root_moment_balances_the_modal_inertia():
                                rtol=1e-9)
 
 
+def _run_one(sc: Scenario, MP: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    P, mv = pack(sc)
+    _, dist = pack_plant(sc)
+    out = np.empty((K.N_SIGNALS, sc.n_samples))
+    met = np.empty(K.N_RESULTS)
+    F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
+    K.run_one(P, mv, np.empty(0), np.zeros(K.N_TOKEN, dtype=np.int64), out, met, F, MP, dist,
+              np.empty((0, 0)))
+    return out, met
+
+
 def test_massless_one_mode_default_is_bit_for_bit_the_one_mode_kernel():
     for sc in (Scenario(), Scenario.from_dict({"plant": {"beam_mass": 0, "modes": 1,
                                                          "damping_ratio": 0},
                                                "disturbances": []})):
         r = simulate(sc)
-        p, bo, ao, bi, ai, mv = pack(sc)
-        out = np.empty((K.N_SIGNALS, sc.n_samples))
-        K.run_loop(p, bo, ao, bi, ai, *(np.ascontiguousarray(mv[:, j]) for j in range(4)),
-                   np.empty(0), np.empty(0), out)
+        assert pack_plant(sc)[0].size == 0  # the one-mode path runs
+        out, _ = _run_one(sc, np.empty(0))
         assert np.array_equal(r.signals, out)
         assert r.plant_state is None
 
@@ -123,9 +132,11 @@ def test_massless_one_mode_default_is_bit_for_bit_the_one_mode_kernel():
 def test_the_modal_kernel_with_the_massless_beam_reproduces_the_one_mode_kernel(friction):
     sc = Scenario().replace(**{"plant.coulomb_friction": friction,
                                "sensors.encoder_resolution": 0.0})
-    a, b = simulate(sc), _simulate_modal(sc)
-    np.testing.assert_allclose(b.signals, a.signals, rtol=0, atol=1e-9)
-    assert b.metrics["spectral_radius"] == pytest.approx(a.metrics["spectral_radius"], rel=1e-12)
+    a = simulate(sc)
+    MP = modal_plant(sc.plant, sc.sample_time).flat  # the massless beam as a one-mode modal plant
+    out, _ = _run_one(sc, MP)
+    np.testing.assert_allclose(out, a.signals, rtol=0, atol=1e-9)
+    assert np.sum(np.diff(out[K.S_THETA_M]) == 0.0) > (50 if friction else -1)
 
 
 def test_a_nearly_massless_beam_approaches_the_papers_model():
