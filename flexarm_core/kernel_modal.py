@@ -28,6 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
+from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .kernel_slots import (
     D_AI1,
     D_AI2,

@@ -15,7 +15,7 @@ from flexarm_core import (
     simulate_batch,
 )
 from flexarm_core import kernel as K
-from flexarm_core.simulator import pack
+from flexarm_core.simulator import pack, pack_plant
 
 EXPENSIVE = {"controller": {"inner_pole": 5000},
              "plant": {"stiffness": 1e4, "motor_inertia": 1e-8, "viscous_friction": 10,
@@ -64,8 +64,9 @@ def test_sane_runs_never_abort():
         P, mv = pack(sc)
         out = np.empty((K.N_SIGNALS, sc.n_samples))
         met = np.empty(K.N_RESULTS)
+        MP, dist = pack_plant(sc)
         K.run_one(P, mv, np.empty(0), np.zeros(K.N_TOKEN, np.int64), out, met,
-                  np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX)))
+                  np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX)), MP, dist, np.empty((0, 0)))
         assert met[K.M_WORK] < 0.2 * (P[K.P_WORK_BASE] + P[K.P_WORK_PER_SAMPLE] * sc.n_samples)
 
 
