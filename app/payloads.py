@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from functools import lru_cache
 from typing import Any
 
@@ -9,12 +11,18 @@ import numpy as np
 import orjson
 
 from flexarm_core import (
+    DESIGN_VIEW_NOTE,
     SIGNALS,
+    Bode,
     GPIDesign,
+    LoopAnalysis,
+    LoopMargins,
+    Nyquist,
     Scenario,
     SimulationResult,
     design_gpi,
-    margins,
+    design_margins,
+    loops_of_design,
     sampled_poles_fast,
     simulate,
 )
@@ -32,15 +40,77 @@ def _tf(tf: Any) -> dict[str, list[float]]:
             "den": [float(v) for v in np.atleast_1d(np.squeeze(tf.den[0][0]))]}
 
 
-def _cplx(v: np.ndarray) -> list[list[float]]:
-    return [[float(z.real), float(z.imag)] for z in np.asarray(v, dtype=complex)]
+def _cplx(v: np.ndarray) -> list[list[float | None]]:
+    return [[_f(z.real), _f(z.imag)] for z in np.asarray(v, dtype=complex)]
+
+
+def _f(v: float | None) -> float | None:
+    return None if v is None or not np.isfinite(v) else float(v)
+
+
+def margins_payload(m: LoopMargins) -> dict[str, Any]:
+    """One loop's margins (SPEC 7 names; None where a margin does not exist)."""
+    return {
+        "phase_margin_deg": _f(m.phase_margin_deg), "crossover_rad_s": _f(m.crossover_rad_s),
+        "gain_margin_upper": _f(m.gain_margin_upper), "gain_margin_lower": _f(m.gain_margin_lower),
+        "delay_margin_s": _f(m.delay_margin_s), "min_return_difference": _f(m.min_return_difference),
+        "stable": m.stable, "gain_crossovers": [float(w) for w in m.gain_crossovers],
+        "phase_crossovers": [float(w) for w in m.phase_crossovers],
+    }
+
+
+def bode_payload(b: Bode) -> dict[str, Any]:
+    return {"omega": b.omega, "mag_db": b.magnitude_db, "phase_deg": b.phase_deg}
+
+
+def nyquist_payload(n: Nyquist) -> dict[str, Any]:
+    return {"omega": n.omega, "re": np.ascontiguousarray(n.real), "im": np.ascontiguousarray(n.imag)}
+
+
+def analysis_payload(la: LoopAnalysis) -> dict[str, Any]:
+    """/api/v1/analysis: poles, margins (the actuator loop's, and the design view), Bode of
+    every loop in the -180 deg convention, and the actuator loop's Nyquist curve."""
+    p = la.poles
+    return {
+        "poles": {"outer_design": _cplx(p.outer_design), "inner_design": _cplx(p.inner_design),
+                  "sampled_true_z": _cplx(p.sampled_z), "sampled_true_s": _cplx(p.sampled_s),
+                  "spectral_radius": _f(p.spectral_radius)},
+        "margins": {"actuator": margins_payload(la.actuator),
+                    "design_view": {k: margins_payload(v) for k, v in la.design_view.items()},
+                    "design_view_note": DESIGN_VIEW_NOTE},
+        "bode": {k: bode_payload(v) for k, v in la.bode.items()},
+        "nyquist": {"actuator": nyquist_payload(la.nyquist)},
+        "computation_delay": la.computation_delay,
+        "sample_time": la.sample_time,
+    }
+
+
+_VIEW_CACHE: OrderedDict[tuple[float, ...], dict[str, Any]] = OrderedDict()
+_VIEW_CACHE_SIZE = 1024
+_VIEW_LOCK = threading.Lock()
+
+
+def _design_view(d: GPIDesign) -> dict[str, Any]:
+    """The design view's margins (a few ms), cached on the numbers the continuous loops depend
+    on (not on Ts or the method, nor on the design object's identity)."""
+    key = (d.a, d.p, d.w2, d.A, d.B)
+    with _VIEW_LOCK:
+        hit = _VIEW_CACHE.get(key)
+        if hit is not None:
+            _VIEW_CACHE.move_to_end(key)
+            return hit
+    view = design_margins(loops=loops_of_design(d))
+    out = {**{k: margins_payload(v) for k, v in view.items()}, "design_view_note": DESIGN_VIEW_NOTE}
+    with _VIEW_LOCK:
+        _VIEW_CACHE[key] = out
+        while len(_VIEW_CACHE) > _VIEW_CACHE_SIZE:
+            _VIEW_CACHE.popitem(last=False)
+    return out
 
 
 @lru_cache(maxsize=1024)
 def _design_part(d: GPIDesign) -> dict[str, Any]:
-    """Everything that depends on the design alone (margins cost a few ms: cached)."""
-    out_m = margins(d.outer * d.bar)
-    in_m = margins(d.inner * d.motor)
+    """Everything that depends on the design alone (the design view's margins: cached)."""
     return {
         "omega0": d.omega0, "w2": d.w2, "A": d.A, "B": d.B,
         "gains": {"gamma_2": d.gamma[0], "gamma_1": d.gamma[1], "gamma_0": d.gamma[2],
@@ -48,7 +118,7 @@ def _design_part(d: GPIDesign) -> dict[str, Any]:
                   "alpha_0": d.alpha[3]},
         "outer": _tf(d.outer), "inner": _tf(d.inner),
         "theta_m_ff": 1.0 / d.w2, "uc_ff": {"accel": 1.0 / d.A, "vel": d.B / d.A},
-        "margins": {"outer": out_m.__dict__, "inner": in_m.__dict__},
+        "margins": _design_view(d),
         "discrete": {"method": d.method, "dt": d.sample_time, "outer": _tf(d.outer_d),
                      "inner": _tf(d.inner_d)},
         "design_poles": {"outer": _cplx(np.full(3, -d.a)), "inner": _cplx(np.full(4, -d.p))},

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
 from flexarm_core import loop_analysis
 
-from ..payloads import design_payload, dumps
+from ..payloads import analysis_payload, design_payload, dumps
 from ..schemas import ScenarioModel
 from .common import off_loop, scenario_from, settings_of
 
@@ -28,11 +26,14 @@ async def design(request: Request, scenario: ScenarioModel | None = None) -> Res
 
 @router.post("/analysis")
 async def analysis(request: Request, scenario: ScenarioModel | None = None) -> Response:
-    """Closed-loop poles (design vs true sampled loop), margins and Bode data of each loop."""
+    """The real loop's margins, broken at the actuator (``margins.actuator``: phase margin,
+    crossover, upper and lower gain margins, delay margin, min |1 + L|, stable), the closed-loop
+    poles (design vs true sampled loop), Bode data of every loop in the -180 deg convention, the
+    actuator loop's Nyquist curve, and the continuous per-loop margins as a labelled design
+    view (``margins.design_view``)."""
     sc = scenario_from(scenario, settings_of(request))
 
     def work() -> bytes:
-        out: dict[str, Any] = loop_analysis(sc)
-        return dumps(out)
+        return dumps(analysis_payload(loop_analysis(sc)))
 
     return Response(await off_loop(request, work), media_type="application/json")

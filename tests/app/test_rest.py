@@ -27,7 +27,7 @@ def test_design_numbers_equal_the_paper(client):
     assert d["poles"]["outer"] == [[-12.0, 0.0]] * 3 and d["poles"]["inner"] == [[-110.0, 0.0]] * 4
     assert 0 < d["poles"]["spectral_radius"] < 1 and len(d["poles"]["sampled_true_z"]) == 7
     assert d["discrete"]["method"] == "tustin" and d["discrete"]["dt"] == 0.002
-    assert d["margins"]["inner"]["phase_margin"] > 30
+    assert d["margins"]["inner"]["phase_margin_deg"] > 30
 
 
 def test_design_follows_the_poles(client):
@@ -87,8 +87,8 @@ def test_fields_catalogue_carries_bounds_and_units(client):
 def test_analysis(client):
     a = client.post("/api/v1/analysis", json={"plant": {"tip_mass": 0.09}}).json()
     assert len(a["poles"]["sampled_true_s"]) == 7
-    assert set(a["bode"]) == {"outer", "inner", "outer_true"}
-    assert len(a["bode"]["inner"]["omega"]) == 200
+    assert set(a["bode"]) == {"actuator", "outer", "inner", "outer_true"}
+    assert len(a["bode"]["inner"]["omega"]) == 400
 
 
 def test_openapi_and_docs(client):
