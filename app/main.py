@@ -19,6 +19,7 @@ from . import errors
 from .jobs import JobManager
 from .limits import BodyLimit
 from .routers import batch, design, frontend, health, scenarios, stream
+from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .settings import Settings
 
@@ -61,7 +62,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     app.state.settings = settings
     errors.install(app)
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
-              batch.router, stream.router):
+              batch.router, stream.router, map_router.router):
         app.include_router(r)
     viewer = None
     if with_viewer:

@@ -18,6 +18,7 @@ from flexarm_core import (
     LoopAnalysis,
     LoopMargins,
     Nyquist,
+    PoleMap,
     Scenario,
     SimulationResult,
     design_gpi,
@@ -106,6 +107,12 @@ def _design_view(d: GPIDesign) -> dict[str, Any]:
         while len(_VIEW_CACHE) > _VIEW_CACHE_SIZE:
             _VIEW_CACHE.popitem(last=False)
     return out
+
+
+def map_payload(m: PoleMap) -> dict[str, Any]:
+    """/api/v1/map: axis values, each metric as rows (y) of columns (x), stability."""
+    return {"x": m.x.values, "y": m.y.values, "metrics": dict(m.metrics), "stable": m.stable,
+            "spectral_radius": m.spectral_radius}
 
 
 @lru_cache(maxsize=1024)

@@ -8,7 +8,15 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
-from flexarm_core import ControllerParams, Move, PlantParams, Scenario, SensorParams
+from flexarm_core import (
+    MAP_MAX_PER_AXIS,
+    MAP_METRICS,
+    ControllerParams,
+    Move,
+    PlantParams,
+    Scenario,
+    SensorParams,
+)
 
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
@@ -134,3 +142,51 @@ class Health(BaseModel):
 def to_scenario(model: BaseModel) -> Scenario:
     """Validated pydantic body -> core Scenario (cross-field checks happen here)."""
     return Scenario.from_dict(model.model_dump())
+
+
+class MapAxisModel(BaseModel):
+    """One axis of a pole map: a numeric scenario field swept evenly from start to stop."""
+
+    model_config = _STRICT
+    path: str = Field(..., max_length=100, description="scenario field, e.g. controller.outer_pole")
+    start: float = Field(..., description="first value (the field's unit)")
+    stop: float = Field(..., description="last value, >= start")
+    num: int = Field(..., ge=1, le=MAP_MAX_PER_AXIS, description="number of values")
+
+
+class MapRequest(BaseModel):
+    """A pole map: metrics of every (x, y) cell, each cell the base with both fields set."""
+
+    model_config = ConfigDict(
+        extra="forbid", strict=True, allow_inf_nan=False,
+        json_schema_extra={"examples": [
+            {"base": {}, "x": {"path": "controller.outer_pole", "start": 2, "stop": 40, "num": 60},
+             "y": {"path": "controller.inner_pole", "start": 20, "stop": 800, "num": 60},
+             "metrics": ["max_abs_error"]},
+        ]},
+    )
+    base: ScenarioModel = Field(default_factory=ScenarioModel)
+    x: MapAxisModel
+    y: MapAxisModel
+    metrics: list[str] = Field(default_factory=list, max_length=len(MAP_METRICS),
+                               description=f"metric names, from {', '.join(MAP_METRICS)}")
+
+
+class MapResponse(BaseModel):
+    """Row index = y, column index = x; null where a metric is undefined for that cell."""
+
+    x: list[float]
+    y: list[float]
+    metrics: dict[str, list[list[float | None]]]
+    stable: list[list[bool]]
+    spectral_radius: list[list[float | None]]
+
+
+class MetricInfo(BaseModel):
+    name: str
+    unit: str
+    definition: str
+
+
+class MetricCatalogue(BaseModel):
+    metrics: list[MetricInfo]

@@ -25,6 +25,17 @@ from .design import GPIDesign, design_gpi, inner_gains, outer_gains
 from .fields import ScenarioError
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
 from .params import DISCRETIZATIONS, ControllerParams, PlantParams, SensorParams
+from .polemap import (
+    MAP_MAX_CELLS,
+    MAP_MAX_PER_AXIS,
+    MAP_METRICS,
+    MapAxis,
+    PoleMap,
+    check_axis,
+    check_metrics,
+    map_scenarios,
+    pole_map,
+)
 from .reference import MAX_MOVES, Move, Reference
 from .robustness import ActuatorLoop, actuator_loop, actuator_margins, computation_delay
 from .scenario import MAX_DURATION, MAX_SAMPLES, Scenario, set_path
@@ -43,6 +54,9 @@ __all__ = [
     "DESIGN_LOOPS",
     "DESIGN_VIEW_NOTE",
     "DISCRETIZATIONS",
+    "MAP_MAX_CELLS",
+    "MAP_MAX_PER_AXIS",
+    "MAP_METRICS",
     "MAX_DURATION",
     "MAX_MOVES",
     "MAX_SAMPLES",
@@ -56,9 +70,11 @@ __all__ = [
     "GPIDesign",
     "LoopAnalysis",
     "LoopMargins",
+    "MapAxis",
     "Move",
     "Nyquist",
     "PlantParams",
+    "PoleMap",
     "RationalLoop",
     "Reference",
     "Scenario",
@@ -69,6 +85,8 @@ __all__ = [
     "actuator_margins",
     "batch_metrics",
     "beam_shape",
+    "check_axis",
+    "check_metrics",
     "computation_delay",
     "design_gpi",
     "design_loops",
@@ -80,8 +98,10 @@ __all__ = [
     "inner_gains",
     "loop_analysis",
     "loops_of_design",
+    "map_scenarios",
     "open_loops",
     "outer_gains",
+    "pole_map",
     "sampled_closed_loop",
     "sampled_plant",
     "sampled_poles",

@@ -1,0 +1,67 @@
+"""The pole map: metrics over a grid of two scenario fields (SPEC 7)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Request
+from fastapi.responses import Response
+
+from flexarm_core import (
+    MapAxis,
+    Scenario,
+    ScenarioError,
+    check_axis,
+    check_metrics,
+    map_scenarios,
+    pole_map,
+)
+
+from ..payloads import dumps, map_payload
+from ..schemas import MapRequest, MapResponse, to_scenario
+from ..settings import Settings
+from .common import check_limits, off_loop, settings_of
+
+router = APIRouter(prefix="/api/v1", tags=["map"])
+
+_TIMING = ("duration", "sample_time")
+
+
+def _checked_cells(base: Scenario, x: MapAxis, y: MapAxis, settings: Settings) -> list[Scenario]:
+    cells = map_scenarios(base, x, y)
+    for name, axis in (("x", x), ("y", y)):
+        if axis.path in _TIMING:  # the server's run limits hold in every cell
+            for sc in cells:
+                try:
+                    check_limits(sc, settings)
+                except ScenarioError as e:
+                    part = "stop" if axis.path == "duration" else "start"
+                    raise ScenarioError(f"{name}.{part}", e.message) from None
+    total = sum(sc.n_samples for sc in cells)
+    if total > settings.max_map_samples:
+        raise ScenarioError("y.num", f"{x.num} x {y.num} cells, {total} samples in all; at most "
+                            f"{settings.max_map_samples} on this server (fewer cells or a "
+                            "shorter base.duration)")
+    return cells
+
+
+@router.post("/map", responses={200: {"model": MapResponse}})
+async def map_(request: Request, body: MapRequest) -> Response:
+    """Metrics of every cell of a grid over two scenario fields (``x`` and ``y``, e.g. the
+    outer and inner poles), each cell the base scenario with both fields set and run exactly as
+    ``/simulate`` runs it: ``{"x", "y", "metrics": {name: [[value for x] for y]}, "stable",
+    "spectral_radius"}`` (row index = y). At most 100 values per axis and 10,000 cells."""
+    settings = settings_of(request)
+    try:
+        base = check_limits(to_scenario(body.base), settings)
+    except ScenarioError as e:
+        raise ScenarioError(f"base.{e.field}", e.message) from None
+    x = MapAxis(**body.x.model_dump())
+    y = MapAxis(**body.y.model_dump())
+    check_axis(x, "x")
+    check_axis(y, "y")
+    check_metrics(body.metrics)
+
+    def work() -> bytes:
+        cells = _checked_cells(base, x, y, settings)
+        return dumps(map_payload(pole_map(base, x, y, body.metrics, cells)))
+
+    return Response(await off_loop(request, work), media_type="application/json")
