@@ -1,19 +1,36 @@
-// Analysis view: closed-loop poles, Bode of each loop with margins, robustness sweep over tip mass.
+// Analysis view: the real loop's margins (broken at the actuator) with its Nyquist curve, the
+// closed-loop poles, the pole map over (a, p), Bode of every loop (−180° convention) with the
+// continuous per-loop margins as a labelled design view, and a robustness sweep over tip mass.
 
 import uPlot from 'uplot';
 import { api, isAbort } from './api.js';
-import { PoleMap, finitePoles } from './polemap.js';
+import { PoleMap, groupPoles } from './polemap.js';
+import { Heatmap } from './heatmap.js';
+import { NyquistPlot } from './nyquist.js';
+import { loadMetricInfo } from './metrichelp.js';
 import { fmtNum, fmtPole, gmDb, METRIC_DEFS } from './format.js';
 import { COLORS } from './plotdata.js';
 import { linspace, sweepColumns } from './sweep.js';
 
 const LOOPS = [
-  { key: 'outer', label: 'Outer (design mass)', stroke: COLORS.live },
-  { key: 'outer_true', label: 'Outer (true mass)', stroke: COLORS.ideal },
-  { key: 'inner', label: 'Inner (motor)', stroke: COLORS.inner },
+  { key: 'actuator', label: 'Real loop (actuator)', stroke: '#24292f' },
+  { key: 'outer', label: 'Outer, design view', stroke: COLORS.live },
+  { key: 'outer_true', label: 'Outer, true mass', stroke: COLORS.ideal },
+  { key: 'inner', label: 'Inner, design view', stroke: COLORS.inner },
 ];
+const DESIGN_LOOPS = LOOPS.filter((l) => l.key !== 'actuator');
 
-export const SWEEP_METRICS = ['max_abs_error', 'rms_error', 'final_error', 'overshoot', 'settling_time', 'peak_voltage', 'saturated_fraction', 'peak_torque', 'spectral_radius'];
+export const SWEEP_METRICS = ['max_abs_error', 'rms_error', 'final_error', 'overshoot', 'settling_time', 'settle_after_move', 'residual_vibration', 'max_deflection', 'peak_voltage', 'saturated_fraction', 'peak_torque', 'spectral_radius'];
+/** What the pole map offers (every metric of a run that is a number). */
+export const MAP_METRICS = ['max_abs_error', 'rms_error', 'final_error', 'overshoot', 'settling_time', 'settle_after_move', 'residual_vibration', 'max_deflection', 'peak_voltage', 'saturated_fraction', 'peak_torque', 'spectral_radius'];
+const MAP_X = 'controller.outer_pole';
+const MAP_Y = 'controller.inner_pole';
+
+function metricLabel(key) {
+  const def = METRIC_DEFS.find((d) => d.key === key);
+  if (!def) return key;
+  return `${def.label}${def.unit && def.unit !== '–' ? ` [${def.unit}]` : ''}`;
+}
 
 function logAxisValues(u, splits) {
   return splits.map((v) => {
@@ -23,21 +40,48 @@ function logAxisValues(u, splits) {
   });
 }
 
+/** Margins as text: a number with its unit, or what its absence means. */
+export function fmtMargin(key, v, m) {
+  if (key === 'stable') return v === true ? 'yes' : v === false ? 'no' : '—';
+  if (v == null) {
+    if (m && m.stable === false && key !== 'phase_margin_deg' && key !== 'crossover_rad_s') return 'none (unstable)';
+    if (key === 'gain_margin_upper') return '∞';
+    if (key === 'gain_margin_lower') return 'none';
+    return '—';
+  }
+  if (key === 'phase_margin_deg') return `${fmtNum(v, 3)}°`;
+  if (key === 'crossover_rad_s') return `${fmtNum(v, 4)} rad/s`;
+  if (key === 'delay_margin_s') return `${fmtNum(v * 1000, 3)} ms`;
+  if (key.startsWith('gain_margin')) return `${fmtNum(v, 3)} (${fmtNum(gmDb(v), 3)} dB)`;
+  return fmtNum(v, 3);
+}
+
 export class AnalysisView {
-  constructor(root, { getScenario }) {
+  constructor(root, { getScenario, setValues }) {
     this.root = root;
     this.getScenario = getScenario;
+    this.setValues = setValues;
     this._abort = null;
     this._timer = null;
     this.lastKey = null;
     this.visible = false;
     this.sweepJob = null;
+    this.map = null;
+    this.mapAbort = null;
+    this.metricInfo = {};
     this._build();
   }
 
   _build() {
     const r = this.root;
     this.poleMap = new PoleMap(r.querySelector('#pole-canvas'));
+    this.nyquist = new NyquistPlot(r.querySelector('#nyquist-canvas'));
+    this.heatmap = new Heatmap(r.querySelector('#heatmap-canvas'), {
+      onPick: (cell) => this.pick(cell),
+      onHover: (text) => {
+        r.querySelector('[data-map-hover]').textContent = text;
+      },
+    });
     r.querySelectorAll('[name="pole_plane"]').forEach((el) =>
       el.addEventListener('change', () => this.poleMap.setPlane(r.querySelector('[name="pole_plane"]:checked')?.value === 'z')),
     );
@@ -53,13 +97,13 @@ export class AnalysisView {
       ],
       series: [
         { label: 'ω [rad/s]', value: (u, v) => (v == null ? '—' : fmtNum(v, 3)) },
-        ...LOOPS.map((l) => ({ label: l.label, stroke: l.stroke, width: 1.75, points: { show: false }, value: (u, v) => (v == null ? '—' : fmtNum(v, 4)) })),
+        ...LOOPS.map((l) => ({ label: l.label, stroke: l.stroke, width: l.key === 'actuator' ? 2.25 : 1.5, dash: l.key === 'actuator' ? undefined : [6, 3], points: { show: false }, value: (u, v) => (v == null ? '—' : fmtNum(v, 4)) })),
       ],
-      hooks: { draw: [(u) => this._drawRef(u, title === 'Magnitude' ? 0 : -180)] },
+      hooks: { draw: [(u) => this._drawRef(u, title === 'Magnitude' ? [0] : [-180, -540])] },
     });
-    const empty = [[], [], [], []];
-    this.bodeMag = new uPlot(bodeOpts('Magnitude', 'dB', 200), empty, r.querySelector('#bode-mag'));
-    this.bodePhase = new uPlot(bodeOpts('Phase', 'deg', 200), empty, r.querySelector('#bode-phase'));
+    const empty = [[], [], [], [], []];
+    this.bodeMag = new uPlot(bodeOpts('Magnitude', 'dB', 220), empty, r.querySelector('#bode-mag'));
+    this.bodePhase = new uPlot(bodeOpts('Phase', 'deg', 220), empty, r.querySelector('#bode-phase'));
     this.sweepPlot = new uPlot(
       {
         width: 500,
@@ -86,34 +130,49 @@ export class AnalysisView {
     hint.dataset.sweepHint = '';
     hint.textContent = 'Run a sweep: the same controller against a range of true tip masses.';
     r.querySelector('#sweep-plot').appendChild(hint);
+    const fill = (sel, keys) => {
+      for (const k of keys) {
+        const o = document.createElement('option');
+        o.value = k;
+        o.textContent = metricLabel(k);
+        sel.appendChild(o);
+      }
+    };
     const metricSel = r.querySelector('[name="sweep_metric"]');
-    for (const k of SWEEP_METRICS) {
-      const def = METRIC_DEFS.find((d) => d.key === k);
-      const o = document.createElement('option');
-      o.value = k;
-      o.textContent = `${def.label}${def.unit && def.unit !== '–' ? ` [${def.unit}]` : ''}`;
-      metricSel.appendChild(o);
-    }
+    fill(metricSel, SWEEP_METRICS);
     metricSel.addEventListener('change', () => this._renderSweep());
+    const mapSel = r.querySelector('[name="map_metric"]');
+    fill(mapSel, MAP_METRICS);
+    mapSel.addEventListener('change', () => this._renderMap());
     r.querySelector('[data-action="sweep"]').addEventListener('click', () => this.runSweep());
     r.querySelector('[data-action="sweep-cancel"]').addEventListener('click', () => this.cancelSweep());
+    r.querySelector('[data-action="map"]').addEventListener('click', () => this.runMap());
+    loadMetricInfo().then((info) => {
+      this.metricInfo = info;
+      for (const sel of [metricSel, mapSel]) {
+        for (const o of sel.options) if (info[o.value]) o.title = info[o.value].definition;
+      }
+      this._renderMapHelp();
+    });
     this._ro = new ResizeObserver(() => this.resize());
     this._ro.observe(r);
   }
 
-  _drawRef(u, level) {
-    const y = u.valToPos(level, 'y', true);
+  _drawRef(u, levels) {
     const { left, top, width, height } = u.bbox;
-    if (!(y >= top && y <= top + height)) return;
     const g = u.ctx;
     g.save();
     g.strokeStyle = '#cf222e';
     g.setLineDash([4, 4]);
     g.lineWidth = 1;
-    g.beginPath();
-    g.moveTo(left, y);
-    g.lineTo(left + width, y);
-    g.stroke();
+    for (const level of levels) {
+      const y = u.valToPos(level, 'y', true);
+      if (!(y >= top && y <= top + height)) continue;
+      g.beginPath();
+      g.moveTo(left, y);
+      g.lineTo(left + width, y);
+      g.stroke();
+    }
     g.restore();
   }
 
@@ -147,6 +206,8 @@ export class AnalysisView {
     set(this.bodePhase, '#bode-phase');
     set(this.sweepPlot, '#sweep-plot');
     this.poleMap.draw();
+    this.nyquist.draw();
+    this.heatmap.draw();
   }
 
   setVisible(v) {
@@ -157,6 +218,10 @@ export class AnalysisView {
       if (!this.sweep && !this.sweepJob && !this._autoSwept) {
         this._autoSwept = true; // a first sweep is cheap (a few ms of batch work): show it
         this.runSweep();
+      }
+      if (!this.map && !this.mapAbort && !this._autoMapped) {
+        this._autoMapped = true; // so is a first map (40 x 40 runs, well under a second)
+        this.runMap();
       }
     }
   }
@@ -191,36 +256,135 @@ export class AnalysisView {
 
   render(a, sc) {
     this.analysis = a;
+    const r = this.root;
     const ts = sc.sample_time ?? 0.002;
     this.poleMap.set(a.poles, ts);
     const sr = a.poles?.spectral_radius;
-    const srEl = this.root.querySelector('[data-analysis="spectral_radius"]');
+    const srEl = r.querySelector('[data-analysis="spectral_radius"]');
     srEl.textContent = sr == null ? '—' : sr.toFixed(5);
     srEl.className = sr != null && sr < 1 ? 'ok' : 'bad';
-    // pole table
-    const tb = this.root.querySelector('#pole-table tbody');
+    // pole table: repeated poles once, with their multiplicity
     const rows = [];
-    const add = (kind, list) => finitePoles(list).forEach((p) => rows.push(`<tr><td>${kind}</td><td>${fmtPole(p)}</td></tr>`));
+    const add = (kind, list) =>
+      groupPoles(list).forEach(({ pole, count }) => rows.push(`<tr><td>${kind}</td><td data-pole>${fmtPole(pole)}${count > 1 ? ` (×${count})` : ''}</td></tr>`));
     add('design outer', a.poles?.outer_design);
     add('design inner', a.poles?.inner_design);
     add('true sampled (s)', a.poles?.sampled_true_s);
-    tb.innerHTML = rows.join('');
+    r.querySelector('#pole-table tbody').innerHTML = rows.join('');
+    // the real loop's margins
+    const act = a.margins?.actuator ?? {};
+    for (const el of r.querySelectorAll('[data-actuator]')) {
+      const k = el.dataset.actuator;
+      el.textContent = fmtMargin(k, act[k], act);
+      el.dataset.value = act[k] == null ? '' : String(act[k]);
+      const bad = (k === 'stable' && act.stable === false) || (k === 'phase_margin_deg' && act[k] != null && act[k] <= 0);
+      const warn = !bad && ((k === 'phase_margin_deg' && act[k] != null && act[k] < 30) || (k === 'gain_margin_upper' && act[k] != null && act[k] < 2));
+      el.className = bad ? 'bad' : warn ? 'warn' : '';
+    }
+    const delay = a.computation_delay ?? 0;
+    r.querySelector('[data-actuator-delay]').textContent = delay ? `, and ${delay} sample of computation delay` : ', no computation delay';
+    this.nyquist.set(a.nyquist?.actuator, act);
     // bode
-    const omega = a.bode?.outer?.omega ?? [];
+    const omega = a.bode?.actuator?.omega ?? a.bode?.outer?.omega ?? [];
     const col = (k, f) => a.bode?.[k]?.[f] ?? [];
     this.bodeMag.setData([omega, ...LOOPS.map((l) => col(l.key, 'mag_db'))]);
     this.bodePhase.setData([omega, ...LOOPS.map((l) => col(l.key, 'phase_deg'))]);
-    // margins
-    const mt = this.root.querySelector('#margin-table tbody');
-    mt.innerHTML = LOOPS.map((l) => {
-      const m = a.margins?.[l.key] ?? {};
-      const gm = gmDb(m.gain_margin);
+    // the design view, labelled as such
+    r.querySelector('[data-design-view-note]').textContent = a.margins?.design_view_note ?? '';
+    const dv = a.margins?.design_view ?? {};
+    r.querySelector('#margin-table tbody').innerHTML = DESIGN_LOOPS.map((l) => {
+      const m = dv[l.key] ?? {};
+      const lower = m.gain_margin_lower == null ? 'none' : fmtNum(m.gain_margin_lower, 3);
+      const upper = m.gain_margin_upper == null ? '∞' : fmtNum(m.gain_margin_upper, 3);
       return `<tr data-margins="${l.key}"><td><span class="swatch" style="background:${l.stroke}"></span>${l.label}</td>
-        <td data-margin="gain_margin">${m.gain_margin == null ? '∞' : `${fmtNum(gm, 3)} dB`}</td>
-        <td data-margin="phase_margin">${m.phase_margin == null ? '—' : `${fmtNum(m.phase_margin, 3)}°`}</td>
-        <td>${m.gain_crossover == null ? '—' : fmtNum(m.gain_crossover, 3)}</td>
-        <td>${m.phase_crossover == null ? '—' : fmtNum(m.phase_crossover, 3)}</td></tr>`;
+        <td data-margin="phase_margin">${m.phase_margin_deg == null ? '—' : `${fmtNum(m.phase_margin_deg, 3)}°`}</td>
+        <td>${m.crossover_rad_s == null ? '—' : fmtNum(m.crossover_rad_s, 4)}</td>
+        <td>${upper} / ${lower}</td>
+        <td>${m.delay_margin_s == null ? '—' : `${fmtNum(m.delay_margin_s * 1000, 3)} ms`}</td>
+        <td>${m.stable ? 'stable' : 'unstable'}</td></tr>`;
     }).join('');
+    this._markDesign(sc);
+  }
+
+  // ---- the pole map over (a, p) (POST /api/v1/map) ----
+
+  _mapKey(sc) {
+    // everything but the two map axes: a change there makes the map stale
+    const c = JSON.parse(JSON.stringify(sc ?? {}));
+    if (c.controller) {
+      delete c.controller.outer_pole;
+      delete c.controller.inner_pole;
+    }
+    return JSON.stringify(c);
+  }
+
+  _markDesign(sc) {
+    const c = sc?.controller ?? {};
+    this.heatmap.setMarker({ x: c.outer_pole, y: c.inner_pole });
+    const st = this.root.querySelector('[data-map-status]');
+    if (this.map && this.map.key !== this._mapKey(sc) && !this.mapAbort) st.textContent = 'the plant or sensors changed since this map: compute it again';
+  }
+
+  async runMap() {
+    const r = this.root;
+    const num = (n) => Number(r.querySelector(`[name="${n}"]`).value);
+    const [a0, a1, p0, p1, n] = ['map_a_min', 'map_a_max', 'map_p_min', 'map_p_max', 'map_n'].map(num);
+    const st = r.querySelector('[data-map-status]');
+    if (!(a0 > 0 && a1 > a0 && p0 > 0 && p1 > p0 && Number.isInteger(n) && n >= 2 && n <= 100)) {
+      st.textContent = 'need 0 < from < to on both axes and 2 to 100 cells per axis';
+      return;
+    }
+    if (this.mapAbort) this.mapAbort.abort();
+    const ctl = new AbortController();
+    this.mapAbort = ctl;
+    const base = this.getScenario();
+    const body = {
+      base,
+      x: { path: MAP_X, start: a0, stop: a1, num: n },
+      y: { path: MAP_Y, start: p0, stop: p1, num: n },
+      metrics: MAP_METRICS.filter((m) => m !== 'spectral_radius'),
+    };
+    st.textContent = `computing ${n * n} runs…`;
+    r.querySelector('[data-action="map"]').disabled = true;
+    const t0 = performance.now();
+    try {
+      const m = await api('/api/v1/map', { method: 'POST', body, signal: ctl.signal });
+      if (ctl.signal.aborted) return;
+      m.metrics.spectral_radius = m.spectral_radius;
+      this.map = { data: m, key: this._mapKey(base) };
+      const nStable = m.stable.flat().filter(Boolean).length;
+      st.textContent = `${n * n} runs in ${((performance.now() - t0) / 1000).toFixed(2)} s · ${nStable} stable`;
+      this._renderMap();
+      this._markDesign(this.getScenario());
+      window.__lastMap = { t: performance.now(), n: n * n };
+    } catch (e) {
+      if (isAbort(e)) return;
+      st.textContent = `map failed: ${e.message}`;
+    } finally {
+      if (this.mapAbort === ctl) {
+        this.mapAbort = null;
+        r.querySelector('[data-action="map"]').disabled = false;
+      }
+    }
+  }
+
+  _renderMap() {
+    const metric = this.root.querySelector('[name="map_metric"]').value;
+    if (this.map) this.heatmap.set(this.map.data, metric, { x: 'outer pole a [rad/s]', y: 'inner pole p [rad/s]', metric: metricLabel(metric) });
+    this._renderMapHelp();
+  }
+
+  _renderMapHelp() {
+    const metric = this.root.querySelector('[name="map_metric"]').value;
+    const def = this.metricInfo?.[metric]?.definition;
+    this.root.querySelector('[data-map-help]').textContent = def ? `${metricLabel(metric)}: ${def}` : '';
+  }
+
+  /** A click on the map: try that cell's (a, p) — the sliders move and the run starts. */
+  pick(cell) {
+    if (!this.setValues) return;
+    this.setValues({ [MAP_X]: cell.x, [MAP_Y]: cell.y });
+    window.__lastPick = { x: cell.x, y: cell.y, i: cell.i, j: cell.j };
   }
 
   // ---- robustness sweep over the true tip mass (batch API) ----

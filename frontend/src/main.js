@@ -207,6 +207,13 @@ function onControl(path, value, from) {
   scheduleRun();
 }
 
+/** Set several controls at once (the pole map's click) and run. */
+function setControlValues(values) {
+  Object.assign(state.values, values);
+  syncControls();
+  scheduleRun();
+}
+
 function formatValue(path, v) {
   const def = ctlEls[path]?.def;
   if (typeof v !== 'number' || !def) return String(v ?? '');
@@ -747,7 +754,7 @@ async function boot() {
   buildMetricRows();
   plots = new TimePlots($('#plots'));
   plots.showSource('base', false);
-  analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario() });
+  analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });
 
   const [{ id }, presetResp, fieldResp] = await Promise.all([
     uniqueTabId(),

@@ -158,3 +158,18 @@ function fmtTick(v) {
   if (a >= 1e4 || a < 1e-2) return v.toExponential(0).replace('e+', 'e');
   return String(Number(v.toPrecision(3)));
 }
+
+/**
+ * Repeated poles grouped: [{pole: [re, im], count}], poles within `rel` (relative to their
+ * magnitude) of each other counted once. Design poles are exactly repeated (−a ×3, −p ×4).
+ */
+export function groupPoles(list, rel = 1e-6) {
+  const out = [];
+  for (const p of finitePoles(list)) {
+    const tol = rel * Math.max(1, Math.hypot(p[0], p[1]));
+    const g = out.find((q) => Math.hypot(q.pole[0] - p[0], q.pole[1] - p[1]) <= tol);
+    if (g) g.count += 1;
+    else out.push({ pole: p, count: 1 });
+  }
+  return out;
+}
