@@ -22,6 +22,7 @@ from .analysis import (
     sampled_poles_fast,
 )
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
+from .discretize import discretize_inner, discretize_outer
 from .fields import ScenarioError
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
 from .params import DISCRETIZATIONS, ControllerParams, PlantParams, SensorParams
@@ -40,11 +41,15 @@ from .reference import MAX_MOVES, Move, Reference
 from .robustness import ActuatorLoop, actuator_loop, actuator_margins, computation_delay
 from .scenario import MAX_DURATION, MAX_SAMPLES, Scenario, set_path
 from .simulator import (
+    METRIC_DEFINITIONS,
     METRIC_UNITS,
     METRICS,
     SIGNALS,
+    CancelToken,
     SimulationResult,
+    WorkBudget,
     batch_metrics,
+    closed_loop_matrix,
     simulate,
     simulate_batch,
     simulate_open_loop,
@@ -61,10 +66,12 @@ __all__ = [
     "MAX_MOVES",
     "MAX_SAMPLES",
     "METRICS",
+    "METRIC_DEFINITIONS",
     "METRIC_UNITS",
     "SIGNALS",
     "ActuatorLoop",
     "Bode",
+    "CancelToken",
     "ClosedLoopPoles",
     "ControllerParams",
     "GPIDesign",
@@ -81,16 +88,20 @@ __all__ = [
     "ScenarioError",
     "SensorParams",
     "SimulationResult",
+    "WorkBudget",
     "actuator_loop",
     "actuator_margins",
     "batch_metrics",
     "beam_shape",
     "check_axis",
     "check_metrics",
+    "closed_loop_matrix",
     "computation_delay",
     "design_gpi",
     "design_loops",
     "design_margins",
+    "discretize_inner",
+    "discretize_outer",
     "estimate_omega0",
     "free_oscillation",
     "ideal_closed_loops",

@@ -21,7 +21,7 @@ from .frequency import Bode, LoopMargins, Nyquist, RationalLoop, bode_from, loop
 from .params import PlantParams
 from .robustness import ActuatorLoop, actuator_grid, actuator_loop, actuator_margins
 from .scenario import Scenario
-from .simulator import simulate_open_loop
+from .simulator import closed_loop_matrix, simulate_open_loop
 
 __all__ = [
     "DESIGN_LOOPS",
@@ -253,9 +253,9 @@ def sampled_poles(scenario: Scenario) -> np.ndarray:
 
 
 def sampled_poles_fast(scenario: Scenario) -> np.ndarray:
-    """The true sampled loop's poles from the closed-form loop matrix (computation delay
-    honoured): what `stable` and `spectral_radius` are read from."""
-    return np.sort_complex(actuator_loop(scenario).closed_loop_poles())
+    """The true sampled loop's poles from the compiled loop's closed-loop matrix (computation
+    delay honoured): what the `stable` metric and `spectral_radius` are read from."""
+    return np.sort_complex(np.linalg.eigvals(closed_loop_matrix(scenario)))
 
 
 # ---- the omega_0 experiment and the beam ------------------------------------------------

@@ -16,11 +16,13 @@ from typing import Any
 import numpy as np
 
 from . import kernel as _kernel
+from . import kernel_plant as _plant
 from .design import design_gpi
 from .frequency import LoopMargins, loop_margins
 from .scenario import Scenario
 
 K: Any = _kernel  # numba dispatchers, untyped for mypy
+_PLANT: Any = _plant
 
 __all__ = [
     "ActuatorLoop",
@@ -119,7 +121,7 @@ def actuator_loop(scenario: Scenario, delay: int | None = None) -> ActuatorLoop:
                                pl.length, pl.gear_ratio, pl.motor_constant)
     E = np.empty((5, 5))
     # the kernel's own exponential: the simulator propagates the plant with the same matrix
-    K._expm_aug(M, b * pl.motor_constant / pl.gear_ratio, Ts, E)  # input in volts
+    _PLANT._expm_aug(M, b * pl.motor_constant / pl.gear_ratio, Ts, E)  # input in volts
     Ad, Bd = E[:4, :4], E[:4, 4]
     c, comp = pl.stiffness, 1.0 / (pl.motor_constant * pl.gear_ratio)
     delay = computation_delay(scenario) if delay is None else int(delay)

@@ -7,7 +7,15 @@ import control
 import numpy as np
 import pytest
 
-from flexarm_core import Scenario, actuator_loop, actuator_margins, design_gpi, sampled_plant
+from flexarm_core import (
+    Scenario,
+    actuator_loop,
+    actuator_margins,
+    closed_loop_matrix,
+    design_gpi,
+    sampled_plant,
+    simulate,
+)
 
 TS = 0.002
 
@@ -138,6 +146,8 @@ def test_a_computation_delay_lowers_the_phase_margin(changes):
     sc = Scenario().replace(**changes)
     m0 = actuator_margins(sc, actuator_loop(sc, delay=0))
     m1 = actuator_margins(sc, actuator_loop(sc, delay=1))
+    # the scenario's own field gives the same loop
+    assert actuator_margins(sc.replace(**{"controller.computation_delay": 1})) == m1
     # one sample at the crossover costs about omega_c Ts rad of phase
     assert m1.phase_margin_deg < m0.phase_margin_deg - 0.5 * np.degrees(m0.crossover_rad_s * TS)
     # on the unit circle a sample of delay is exactly exp(-j omega Ts): the loop survives it
@@ -147,13 +157,14 @@ def test_a_computation_delay_lowers_the_phase_margin(changes):
         assert m1.delay_margin_s == pytest.approx(m0.delay_margin_s - TS, rel=0.05)
 
 
-def test_closed_loop_poles_equal_the_kernels_loop_matrix():
-    from flexarm_core import kernel
-    from flexarm_core.simulator import pack, spectral_radius
-
+@pytest.mark.parametrize("delay", [0, 1])
+def test_closed_loop_poles_equal_the_kernels_loop_matrix(delay):
+    """The margins' loop and the simulator's `stable` metric judge the same loop."""
     for changes in CASES:
-        sc = Scenario().replace(**changes)
-        p, bo, ao, bi, ai, _ = pack(sc)
-        want = float(spectral_radius(kernel.sampled_loop_matrix(p, bo, ao, bi, ai)))
-        got = float(np.max(np.abs(actuator_loop(sc).closed_loop_poles())))
-        assert got == pytest.approx(want, rel=1e-10)
+        sc = Scenario().replace(**changes, **{"controller.computation_delay": delay})
+        got = np.sort_complex(actuator_loop(sc).closed_loop_poles())
+        want = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(sc)))
+        assert got.size == want.size == 7 + delay
+        np.testing.assert_allclose(np.sort(np.abs(got)), np.sort(np.abs(want)), rtol=1e-9, atol=1e-12)
+        m = actuator_margins(sc)
+        assert m.stable == simulate(sc).metrics["stable"]

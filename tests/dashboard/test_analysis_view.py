@@ -53,7 +53,8 @@ def test_heatmap_renders_and_a_click_sets_the_sliders_and_runs(dash: Any) -> Non
     colours = dash.page.evaluate(
         "() => { const c = document.querySelector('#heatmap-canvas');"
         " const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;"
-        " const s = new Set(); for (let i = 0; i < d.length; i += 16) s.add(d[i] << 16 | d[i+1] << 8 | d[i+2]);"
+        " const s = new Set();"
+        " for (let i = 0; i < d.length; i += 16) s.add(d[i] << 16 | d[i+1] << 8 | d[i+2]);"
         " return s.size; }")
     assert colours > 50
     data = dash.page.evaluate("window.__flexarm.analysis.map.data")
@@ -80,7 +81,8 @@ def test_heatmap_renders_and_a_click_sets_the_sliders_and_runs(dash: Any) -> Non
     assert upd["metrics"]["stable"] is True
     # the marker follows the design (the analysis refreshes for the new poles)
     dash.page.wait_for_function(
-        f"() => {{ const m = window.__flexarm.analysis.heatmap.marker; return m && m.x === {data['x'][j]}; }}")
+        "x => { const m = window.__flexarm.analysis.heatmap.marker; return m && m.x === x; }",
+        arg=data["x"][j])
     dash.shot("analysis_pole_map")
     assert dash.errors == [], dash.errors
     assert dash.bad_responses == []
