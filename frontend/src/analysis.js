@@ -68,6 +68,7 @@ export class AnalysisView {
     this.sweepJob = null;
     this.map = null;
     this.mapAbort = null;
+    this.mapsDone = 0;
     this.metricInfo = {};
     this._build();
   }
@@ -101,7 +102,7 @@ export class AnalysisView {
       ],
       hooks: { draw: [(u) => this._drawRef(u, title === 'Magnitude' ? [0] : [-180, -540])] },
     });
-    const empty = [[], [], [], [], []];
+    const empty = /** @type {uPlot.AlignedData} */ ([[], [], [], [], []]);
     this.bodeMag = new uPlot(bodeOpts('Magnitude', 'dB', 220), empty, r.querySelector('#bode-mag'));
     this.bodePhase = new uPlot(bodeOpts('Phase', 'deg', 220), empty, r.querySelector('#bode-phase'));
     this.sweepPlot = new uPlot(
@@ -356,7 +357,7 @@ export class AnalysisView {
       st.textContent = `${n * n} runs in ${((performance.now() - t0) / 1000).toFixed(2)} s · ${nStable} stable`;
       this._renderMap();
       this._markDesign(this.getScenario());
-      window.__lastMap = { t: performance.now(), n: n * n };
+      this.mapsDone += 1;
     } catch (e) {
       if (isAbort(e)) return;
       st.textContent = `map failed: ${e.message}`;
@@ -384,7 +385,6 @@ export class AnalysisView {
   pick(cell) {
     if (!this.setValues) return;
     this.setValues({ [MAP_X]: cell.x, [MAP_Y]: cell.y });
-    window.__lastPick = { x: cell.x, y: cell.y, i: cell.i, j: cell.j };
   }
 
   // ---- robustness sweep over the true tip mass (batch API) ----

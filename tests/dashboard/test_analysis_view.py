@@ -46,7 +46,7 @@ def test_real_loop_margins_and_design_view(dash: Any) -> None:
 
 def test_heatmap_renders_and_a_click_sets_the_sliders_and_runs(dash: Any) -> None:
     open_analysis(dash)
-    dash.page.wait_for_function("window.__lastMap && window.__lastMap.n === 1600", timeout=60_000)
+    dash.page.wait_for_function("window.__flexarm.analysis.mapsDone >= 1", timeout=60_000)
     status = dash.page.locator("[data-map-status]").inner_text()
     assert status.startswith("1600 runs") and "stable" in status
     # the canvas shows many colours (a real map, not a blank)
