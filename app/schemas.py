@@ -190,3 +190,5 @@ class MetricInfo(BaseModel):
 
 class MetricCatalogue(BaseModel):
     metrics: list[MetricInfo]
+    model_deflection_limit: float = Field(..., description="bound of model_valid on "
+                                          "|theta_m - theta_t| [rad]")

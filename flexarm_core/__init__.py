@@ -4,6 +4,7 @@ GPI controller, and a fast sampled-data simulator. Pure numerics, no web code.""
 from .analysis import (
     DESIGN_LOOPS,
     DESIGN_VIEW_NOTE,
+    MODEL_DEFLECTION_LIMIT,
     ClosedLoopPoles,
     LoopAnalysis,
     beam_shape,
@@ -68,6 +69,7 @@ __all__ = [
     "METRICS",
     "METRIC_DEFINITIONS",
     "METRIC_UNITS",
+    "MODEL_DEFLECTION_LIMIT",
     "SIGNALS",
     "ActuatorLoop",
     "Bode",

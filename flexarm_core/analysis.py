@@ -18,6 +18,7 @@ from scipy.signal import periodogram
 
 from .design import GPIDesign, design_gpi
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop, bode_from, loop_margins
+from .kernel_slots import MODEL_DEFLECTION_LIMIT
 from .params import PlantParams
 from .robustness import ActuatorLoop, actuator_grid, actuator_loop, actuator_margins
 from .scenario import Scenario
@@ -26,6 +27,7 @@ from .simulator import closed_loop_matrix, simulate_open_loop
 __all__ = [
     "DESIGN_LOOPS",
     "DESIGN_VIEW_NOTE",
+    "MODEL_DEFLECTION_LIMIT",
     "ClosedLoopPoles",
     "LoopAnalysis",
     "beam_shape",
@@ -329,8 +331,9 @@ def beam_shape(theta_m: float, theta_t: float, length: float, n_points: int = 32
     ----------
     max_deflection : float, optional
         Clamp |theta_m - theta_t| to this [rad] before drawing: past the small-deflection range
-        the model's shape means nothing (it would stretch the beam to metres), so a view draws
-        the beam at the edge of that range and says so.
+        (`MODEL_DEFLECTION_LIMIT`, where the ``model_valid`` metric turns false) the model's
+        shape means nothing (it would stretch the beam to metres), so a view draws the beam at
+        the edge of that range and says so.
     """
     dq = theta_m - theta_t
     if max_deflection is not None:

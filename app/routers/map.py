@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
 
 from flexarm_core import (
+    METRIC_DEFINITIONS,
+    METRIC_UNITS,
+    MODEL_DEFLECTION_LIMIT,
     MapAxis,
     Scenario,
     ScenarioError,
@@ -16,11 +21,22 @@ from flexarm_core import (
 )
 
 from ..payloads import dumps, map_payload
-from ..schemas import MapRequest, MapResponse, to_scenario
+from ..schemas import MapRequest, MapResponse, MetricCatalogue, to_scenario
 from ..settings import Settings
 from .common import check_limits, off_loop, settings_of
 
 router = APIRouter(prefix="/api/v1", tags=["map"])
+
+_CATALOGUE = {"metrics": [{"name": k, "unit": METRIC_UNITS.get(k, "-"), "definition": v}
+                          for k, v in METRIC_DEFINITIONS.items()],
+              "model_deflection_limit": MODEL_DEFLECTION_LIMIT}
+
+
+@router.get("/metrics", response_model=MetricCatalogue)
+async def metrics() -> dict[str, Any]:
+    """Every metric of a run: name, unit and a one-sentence definition (the page's tooltips),
+    and the bound of ``model_valid`` on |theta_m - theta_t| [rad]."""
+    return _CATALOGUE
 
 _TIMING = ("duration", "sample_time")
 

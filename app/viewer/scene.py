@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from flexarm_core import beam_shape
+from flexarm_core import MODEL_DEFLECTION_LIMIT, beam_shape
 
 from .viser_internals import client_alive
 
@@ -56,7 +56,7 @@ def make_pose(
 ) -> Pose:
     # beam_shape in the hub frame: rotation 0, relative tip angle theta_t - theta_m (exact:
     # beam_shape is the hub rotation applied to this local shape)
-    local = beam_shape(0.0, theta_t - theta_m, length, _BEAM_POINTS)
+    local = beam_shape(0.0, theta_t - theta_m, length, _BEAM_POINTS, max_deflection=MODEL_DEFLECTION_LIMIT)
     pts = np.zeros((_BEAM_POINTS, 3), dtype=np.float32)
     pts[:, :2] = local
     return Pose(

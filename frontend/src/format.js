@@ -91,19 +91,23 @@ export const METRIC_DEFS = [
   { key: 'rms_error', label: 'RMS error', unit: 'rad', lower: true },
   { key: 'final_error', label: 'Final error', unit: 'rad', lower: true },
   { key: 'overshoot', label: 'Overshoot', unit: '%', lower: true },
-  { key: 'settling_time', label: 'Settling time', unit: 's', lower: true },
+  { key: 'settling_time', label: 'Settling time (from move start)', unit: 's', lower: true },
+  { key: 'settle_after_move', label: 'Settles after the move', unit: 's', lower: true },
+  { key: 'residual_vibration', label: 'Residual vibration', unit: 'rad', lower: true },
+  { key: 'max_deflection', label: 'Max beam deflection', unit: 'rad', lower: true },
+  { key: 'model_valid', label: 'Within the beam model', unit: '', bool: true },
   { key: 'peak_voltage', label: 'Peak voltage', unit: 'V', lower: true },
   { key: 'saturated_fraction', label: 'Saturated', unit: '%', scale: 100, lower: true },
   { key: 'peak_torque', label: 'Peak torque', unit: 'N m', lower: true },
   { key: 'spectral_radius', label: 'Spectral radius', unit: '', lower: true },
-  { key: 'stable', label: 'Stable', unit: '', bool: true },
+  { key: 'stable', label: 'Linearised loop stable', unit: '', bool: true },
   { key: 'diverged', label: 'Diverged', unit: '', bool: true, invert: true },
 ];
 
 /** The readout of one metric value. */
 export function fmtMetric(def, v) {
   if (def.bool) return v === true ? 'yes' : v === false ? 'no' : '—';
-  if (v === null || v === undefined) return def.key === 'settling_time' ? 'never' : '—';
+  if (v === null || v === undefined) return def.key === 'settling_time' || def.key === 'settle_after_move' ? 'never' : '—';
   if (def.scale) return fmtNum(v * def.scale, 3);
   if (def.key === 'spectral_radius') return Number.isFinite(v) ? v.toFixed(4) : fmtNum(v);
   return fmtNum(v);

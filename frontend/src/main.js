@@ -13,6 +13,7 @@ import 'uplot/dist/uPlot.min.css';
 import './style.css';
 import { $, $$ } from './dom.js';
 import { AnalysisView } from './analysis.js';
+import { decorateMetricRows } from './metrichelp.js';
 import { Stream, streamUrl } from './stream.js';
 import { TimePlots } from './plots.js';
 import { api } from './api.js';
@@ -36,6 +37,7 @@ function setControlValues(values) {
 async function boot() {
   buildControls();
   buildMetricRows();
+  decorateMetricRows();
   ctx.plots = new TimePlots($('#plots'));
   ctx.plots.showSource('base', false);
   ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });

@@ -8,6 +8,7 @@ import { baselineOnGrid } from './plotdata.js';
 import { idealKey } from './runcontrol.js';
 import { snapshot } from './runbuffer.js';
 import { toast } from './status.js';
+import { renderHonestWarnings } from './honest.js';
 
 export function buildMetricRows() {
   $('#metric-rows').innerHTML = METRIC_DEFS.map(
@@ -54,7 +55,7 @@ export function renderWarnings() {
   const unstable = m.stable === false;
   un.hidden = !unstable;
   un.textContent = unstable
-    ? `Unstable: the sampled closed loop (true tip mass, discrete controller) has a pole outside the unit circle — spectral radius ${fmtNum(m.spectral_radius, 5)}.`
+    ? `Linearised loop unstable: the sampled closed loop (true tip mass, discrete controller, no friction or saturation) has a pole outside the unit circle — spectral radius ${fmtNum(m.spectral_radius, 5)}.`
     : '';
   const sat = $('[data-warning="saturating"]');
   const saturating = (m.saturated_fraction ?? 0) > 0;
@@ -65,6 +66,7 @@ export function renderWarnings() {
   const dv = $('[data-warning="diverged"]');
   dv.hidden = !m.diverged;
   dv.textContent = m.diverged ? 'Diverged: the simulation blew up; the signals stop where they became non-finite.' : '';
+  renderHonestWarnings(m);
 }
 
 export function renderDesign(d) {
