@@ -65,10 +65,10 @@ def test_heatmap_renders_and_a_click_sets_the_sliders_and_runs(dash: Any) -> Non
     # click a stable cell away from the current design
     i, j = next((i, j) for i in range(10, 30) for j in range(5, 35) if data["stable"][i][j]
                 and abs(data["x"][j] - 12) > 3)
-    box = dash.page.locator("#heatmap-canvas").bounding_box()
     centre = dash.page.evaluate(f"window.__flexarm.analysis.heatmap.cellCenter({i}, {j})")
     prev = dash.last_id()
-    dash.page.mouse.click(box["x"] + centre["x"], box["y"] + centre["y"])
+    # a real mouse click at the cell's centre (playwright scrolls the canvas into view)
+    dash.page.locator("#heatmap-canvas").click(position={"x": centre["x"], "y": centre["y"]})
     upd = dash.wait_run(prev)
     sc = dash.scenario()
     assert sc["controller"]["outer_pole"] == data["x"][j]
