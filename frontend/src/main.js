@@ -13,10 +13,11 @@ import 'uplot/dist/uPlot.min.css';
 import './style.css';
 import { $, $$ } from './dom.js';
 import { AnalysisView } from './analysis.js';
+import { decorateMetricRows } from './metrichelp.js';
 import { Stream, streamUrl } from './stream.js';
 import { TimePlots } from './plots.js';
 import { api } from './api.js';
-import { applyFieldBounds, applyPreset, buildControls, fillPresets } from './controlpanel.js';
+import { applyFieldBounds, applyPreset, buildControls, fillPresets, syncControls } from './controlpanel.js';
 import { buildMetricRows, clearBaseline, pin, showView } from './panels.js';
 import { ctx, run, scenario, state } from './state.js';
 import { exportCsv, exportJson, restoreFromUrl, share, shareUrl } from './sharing.js';
@@ -26,12 +27,20 @@ import { onConn, showError, toast } from './status.js';
 import { onFrame, scheduleRun } from './runcontrol.js';
 import { uniqueTabId } from './tabid.js';
 
+/** Set several controls at once (the pole map's click) and run. */
+function setControlValues(values) {
+  Object.assign(state.values, values);
+  syncControls();
+  scheduleRun();
+}
+
 async function boot() {
   buildControls();
   buildMetricRows();
+  decorateMetricRows();
   ctx.plots = new TimePlots($('#plots'));
   ctx.plots.showSource('base', false);
-  ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario() });
+  ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });
 
   const [{ id }, presetResp, fieldResp] = await Promise.all([
     uniqueTabId(),
