@@ -12,6 +12,8 @@ import numpy as np
 
 from . import kernel as _kernel
 from .discretize import METHOD_CODES
+from .disturbances import Disturbance, disturbances_array, disturbances_from_list
+from .modal_plant import modal_plant
 from .params import PlantParams
 from .reference import Move, Reference
 from .scenario import MAX_SAMPLES, Scenario
@@ -167,11 +169,15 @@ class SimulationResult:
     metrics : dict
         The METRICS (None where undefined), plus ``stable``, ``spectral_radius``,
         ``diverged`` and ``aborted`` (None, or why the run was stopped).
+    plant_state : ndarray or None
+        The modal plant's state X = [theta, q_1..q_N, theta', q_1'..q_N'] per sample,
+        (2 (N + 1), n) [rad, m, rad/s, m/s] (SPEC 8); None for the paper's one-mode arm.
     """
 
     scenario: Scenario
     signals: np.ndarray = field(repr=False)
     metrics: dict[str, Any]
+    plant_state: np.ndarray | None = field(default=None, repr=False)
     t: np.ndarray = field(init=False, repr=False)
     theta_t_ref: np.ndarray = field(init=False, repr=False)
     theta_t: np.ndarray = field(init=False, repr=False)
@@ -187,6 +193,16 @@ class SimulationResult:
     def __post_init__(self) -> None:
         for i, name in enumerate(SIGNALS):
             object.__setattr__(self, name, self.signals[i])
+
+    @property
+    def modal(self) -> np.ndarray:
+        """Modal coordinates q_i per sample, (N, n) [m] (`beam.ModalBeam.shapes` gives the
+        shapes phi_i(x), so w(x, t) = sum_i phi_i(x) q_i(t)). For the paper's beam, its one
+        coordinate is the tip deflection L (theta_t - theta_m) (its shape has phi(L) = 1)."""
+        if self.plant_state is not None:
+            nq = self.plant_state.shape[0] // 2
+            return self.plant_state[1:nq]
+        return (self.scenario.plant.length * (self.theta_t - self.theta_m))[None, :]
 
     def as_dict(self) -> dict[str, Any]:
         """Signals as lists plus metrics (JSON-ready; NaN becomes None)."""
@@ -230,7 +246,25 @@ def pack(scenario: Scenario, budget: WorkBudget | None = None) -> tuple[np.ndarr
     P[K.P_WORK_BASE] = b.base
     P[K.P_WORK_PER_SAMPLE] = b.per_sample
     P[K.P_CANCEL_EVERY] = CANCEL_EVERY
-    return P, scenario.reference.as_array()
+    mv = scenario.reference.as_array()
+    if mv.shape[0] == 0:  # no move: the tip held at its initial angle (a move of zero size)
+        mv = np.array([[scenario.reference.initial, scenario.reference.initial, 0.0, 1.0]])
+    return P, mv
+
+
+def needs_modal(scenario: Scenario) -> bool:
+    """The run needs the modal plant of SPEC 8 (beam mass, damping or loads); otherwise the
+    paper's one-mode arm runs, bit for bit as before SPEC 8."""
+    return not scenario.plant.paper_beam or bool(scenario.disturbances)
+
+
+def pack_plant(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Scenario -> (MP, dist): the modal plant's flat vector (empty for the one-mode arm) and
+    the loads' (n, 4) array, the compiled loop's plant arguments."""
+    dist = disturbances_array(scenario.disturbances)
+    if not needs_modal(scenario):
+        return np.empty(0), dist
+    return modal_plant(scenario.plant, scenario.sample_time).flat, dist
 
 
 def spectral_radius(F: np.ndarray) -> np.ndarray:
@@ -248,12 +282,14 @@ def spectral_radius(F: np.ndarray) -> np.ndarray:
 def closed_loop_matrix(scenario: Scenario) -> np.ndarray:
     """The linearised sampled-data closed-loop matrix the ``stable`` metric judges (no friction
     or saturation, perfect sensors, true plant, designed controller): 7 x 7, 8 x 8 with a
-    one-sample computation delay. State [x (4), outer filter, inner filter (2)(, u_{k-1})]."""
+    one-sample computation delay. State [x (4), outer filter, inner filter (2)(, u_{k-1})];
+    with the modal plant of SPEC 8, X (2 (N + 1)) instead of x."""
     P, _ = pack(scenario)
+    MP, _ = pack_plant(scenario)
     d = np.empty(K.N_DESIGN)
     K.design_from_params(P, d)
     F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
-    n = K.sampled_loop_matrix(P, d, F)
+    n = K.sampled_loop_matrix(P, d, F, MP)
     return F[:n, :n].copy()
 
 
@@ -299,18 +335,27 @@ def simulate(
     """
     sc = _as_scenario(scenario)
     P, mv = pack(sc, budget)
+    MP, dist = pack_plant(sc)
     out = np.empty((K.N_SIGNALS, sc.n_samples))
     met = np.empty(K.N_RESULTS)
     F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
-    K.run_one(P, mv, np.empty(0), _token(cancel), out, met, F)
-    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F))))
+    XS = _state_array(MP, sc.n_samples)
+    K.run_one(P, mv, np.empty(0), _token(cancel), out, met, F, MP, dist, XS)
+    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F))),
+                            XS if XS.shape[0] else None)
+
+
+def _state_array(MP: np.ndarray, n: int) -> np.ndarray:
+    return np.empty((int(MP[0]) if MP.size else 0, n))
 
 
 def simulate_open_loop(
-    u: np.ndarray, plant: PlantParams | None = None, sample_time: float = 0.002
+    u: np.ndarray, plant: PlantParams | None = None, sample_time: float = 0.002,
+    disturbances: Sequence[Any] = (),
 ) -> SimulationResult:
     """Drive the true plant (friction included) with a voltage sequence u [V], one value per
-    sample held over it (ZOH), no controller; the arm starts at rest at 0.
+    sample held over it (ZOH), no controller; the arm starts at rest at 0. `disturbances`
+    (`Disturbance` objects or their dicts) act as in a scenario (SPEC 8).
 
     The reference signals of the result are zero and its metrics empty.
     """
@@ -319,14 +364,24 @@ def simulate_open_loop(
         raise ValueError(f"u must be 2 to {MAX_SAMPLES} finite voltages, got shape {u.shape}")
     sc = Scenario(plant=plant or PlantParams(), sample_time=sample_time,
                   duration=(u.size - 1) * sample_time * (1 + 1e-12),
-                  reference=Reference((Move(to=0.0, start=0.0, duration=1.0),)))
+                  reference=Reference((Move(to=0.0, start=0.0, duration=1.0),)),
+                  disturbances=_as_disturbances(disturbances))
     P, mv = pack(sc, WorkBudget.unlimited())
     P[K.P_OPEN_LOOP] = 1.0  # u replaces the controller's output
+    MP, dist = pack_plant(sc)
     out = np.empty((K.N_SIGNALS, u.size))
     met = np.empty(K.N_RESULTS)
     F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
-    K.run_one(P, mv, np.ascontiguousarray(u), _token(None), out, met, F)
-    return SimulationResult(sc, out, {})
+    XS = _state_array(MP, u.size)
+    K.run_one(P, mv, np.ascontiguousarray(u), _token(None), out, met, F, MP, dist, XS)
+    return SimulationResult(sc, out, {}, XS if XS.shape[0] else None)
+
+
+def _as_disturbances(items: Sequence[Any]) -> tuple[Disturbance, ...]:
+    if all(isinstance(d, Disturbance) for d in items):
+        return tuple(items)
+    return disturbances_from_list([d.to_dict() if isinstance(d, Disturbance) else d
+                                   for d in items])
 
 
 def _as_scenario(s: Scenario | dict[str, Any] | None) -> Scenario:
@@ -347,17 +402,28 @@ def _run_many(scenarios: Sequence[Scenario], keep: bool, budget: WorkBudget | No
         MV[i, : pk[1].shape[0]] = pk[1]
         NMV[i] = pk[1].shape[0]
     NS = np.array([s.n_samples for s in scenarios], dtype=np.int64)
-    return _run_packed(P, MV, NMV, NS, keep, cancel)
+    plants = [pack_plant(s) for s in scenarios]
+    return _run_packed(P, MV, NMV, NS, keep, cancel, plants)
 
 
 def _run_packed(P: np.ndarray, MV: np.ndarray, NMV: np.ndarray, NS: np.ndarray, keep: bool,
-                cancel: CancelToken | None) -> tuple[np.ndarray, ...]:
+                cancel: CancelToken | None,
+                plants: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
+                ) -> tuple[np.ndarray, ...]:
     R = P.shape[0]
     OUT = np.full((R, K.N_SIGNALS, int(NS.max())), np.nan) if keep else np.empty((1, 1, 1))
     MET = np.empty((R, K.N_RESULTS))
     FM = np.empty((R, K.N_LOOP_MAX, K.N_LOOP_MAX))
+    plants = plants or [(np.empty(0), np.empty((0, 4)))] * R
+    NMP = np.array([mp.size for mp, _ in plants], dtype=np.int64)
+    ND = np.array([dist.shape[0] for _, dist in plants], dtype=np.int64)
+    MPS = np.zeros((R, max(1, int(NMP.max()))))
+    DIST = np.zeros((R, max(1, int(ND.max())), 4))
+    for i, (mp, dist) in enumerate(plants):
+        MPS[i, : mp.size] = mp
+        DIST[i, : dist.shape[0]] = dist
     with _BATCH_LOCK:
-        K.run_batch(P, MV, NMV, NS, _token(cancel), keep, OUT, MET, FM)
+        K.run_batch(P, MV, NMV, NS, _token(cancel), keep, OUT, MET, FM, MPS, NMP, DIST, ND)
     return OUT, MET, spectral_radius(FM), NS
 
 

@@ -20,7 +20,16 @@ from .discretize import METHOD_CODES
 from .fields import ScenarioError, check_field
 from .params import ControllerParams, PlantParams, SensorParams
 from .scenario import Scenario
-from .simulator import METRICS, CancelToken, WorkBudget, _run_packed, metrics_dict, pack
+from .simulator import (
+    METRICS,
+    CancelToken,
+    WorkBudget,
+    _run_packed,
+    metrics_dict,
+    needs_modal,
+    pack,
+    pack_plant,
+)
 
 K: Any = _kernel
 
@@ -50,7 +59,7 @@ SWEEP_SLOTS: dict[str, int] = {
 _FIELDS = {f"{sec}.{f.name}": f for sec, cls in
            (("controller", ControllerParams), ("plant", PlantParams), ("sensors", SensorParams))
            for f in dataclasses.fields(cls)}
-assert set(SWEEP_SLOTS) == set(_FIELDS)
+assert set(SWEEP_SLOTS) <= set(_FIELDS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,9 +105,10 @@ def sweep_metrics(
     """Metrics of runs that differ from `base` in the given fields, zipped: run i sets
     ``columns[path][i]`` for every path (build a grid with ``np.meshgrid(...).ravel()``).
 
-    Paths in `SWEEP_SLOTS` (every controller, plant and sensor field) go straight into the
-    parameter arrays; others (``duration``, ``sample_time``, ``reference.*``) through
-    `Scenario.replace` per run.
+    Paths in `SWEEP_SLOTS` (the controller, sensor and one-mode plant fields) go straight into
+    the parameter arrays; others (``duration``, ``sample_time``, ``reference.*``, the modal
+    plant's fields, and any plant field when the base runs the modal plant, whose matrices
+    depend on it) through `Scenario.replace` per run.
 
     Raises
     ------
@@ -113,11 +123,14 @@ def sweep_metrics(
     R = lengths.pop()
     if R == 0:
         raise ScenarioError("columns", "needs at least one value")
-    fast = {k: v for k, v in columns.items() if k in SWEEP_SLOTS}
-    slow = {k: v for k, v in columns.items() if k not in SWEEP_SLOTS}
+    modal = needs_modal(base)
+    fast = {k: v for k, v in columns.items()
+            if k in SWEEP_SLOTS and not (modal and k.startswith("plant."))}
+    slow = {k: v for k, v in columns.items() if k not in fast}
     if slow:
         scs = [base.replace(**{k: v[i] for k, v in slow.items()}) for i in range(R)]
         packs = [pack(sc, budget) for sc in scs]
+        plants = [pack_plant(sc) for sc in scs]
         P = np.stack([pk[0] for pk in packs])
         nm = max(pk[1].shape[0] for pk in packs)
         MV = np.zeros((R, nm, 4))
@@ -132,9 +145,10 @@ def sweep_metrics(
         MV = np.broadcast_to(mv0, (R, *mv0.shape)).copy()
         NMV = np.full(R, mv0.shape[0], dtype=np.int64)
         NS = np.full(R, base.n_samples, dtype=np.int64)
+        plants = [pack_plant(base)] * R
     for path, vals in fast.items():
         P[:, SWEEP_SLOTS[path]] = _column(path, vals)
-    _, MET, SRAD, _ = _run_packed(P, MV, NMV, NS, False, cancel)
+    _, MET, SRAD, _ = _run_packed(P, MV, NMV, NS, False, cancel, plants)
     values = {name: MET[:, i].copy() for i, name in enumerate(METRICS)}
     aborted = [metrics_dict(MET[i], float(SRAD[i]))["aborted"] if MET[i, K.M_ABORT] else None
                for i in range(R)]

@@ -47,3 +47,14 @@ def test_unequal_columns_are_refused():
     with pytest.raises(ScenarioError) as e:
         sweep_metrics(Scenario(), {"plant.tip_mass": [0.1, 0.2], "controller.outer_pole": [3.0]})
     assert e.value.field == "columns"
+
+
+def test_a_modal_base_sweeps_plant_fields_through_its_own_matrices():
+    # with beam mass the plant's modal matrices depend on the tip mass: each cell rebuilds them
+    base = Scenario().replace(**{"plant.beam_mass": 0.05, "plant.modes": 2, "duration": 1.5})
+    cols = {"plant.tip_mass": [0.02, 0.06], "controller.inner_pole": [100.0, 130.0],
+            "plant.damping_ratio": [0.0, 0.02]}
+    res = sweep_metrics(base, cols)
+    scs = [base.replace(**{k: v[i] for k, v in cols.items()}) for i in range(2)]
+    assert res.rows() == batch_metrics(scs)
+    assert res.rows()[0] != res.rows()[1]
