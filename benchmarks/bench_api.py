@@ -20,8 +20,8 @@ import websockets
 from app.payloads import dumps, result_payload
 from flexarm_core import Scenario, simulate
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo root, for tests/
-from tests.dashboard.server import running_server
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo root, for tests/support
+from tests.support.servers import running_server
 
 
 def pct(v: list[float], q: float) -> float:

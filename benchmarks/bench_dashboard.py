@@ -26,7 +26,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tests.dashboard.server import launch_chromium, running_server, viser_frame
+from tests.support.browser import launch_chromium, viser_frame
+from tests.support.servers import running_server
 
 TARGET_MS = 100.0
 

@@ -9,8 +9,7 @@ import httpx
 import numpy as np
 
 from flexarm_core import Scenario, simulate
-
-from ..dashboard.server import running_server
+from tests.support.servers import running_server
 
 
 def cli(*args, timeout=120):
@@ -66,3 +65,66 @@ def test_serve_starts_and_answers():
     with running_server() as url:  # `python -m app serve` on a free port, stopped afterwards
         r = httpx.post(f"{url}/api/v1/design", json={})
         assert r.json()["outer"]["den"] == [1.0, 36.0]
+
+
+def _one_line_error(r, *words):
+    """The contract of every CLI error: a non-zero exit, one line on stderr, no traceback."""
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode != 0, r.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
+    assert "Traceback" not in r.stderr and r.stdout == ""
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    return lines[0]
+
+
+def test_every_cli_error_is_one_line_and_a_nonzero_exit(tmp_path):
+    ok = tmp_path / "ok.json"
+    ok.write_text(json.dumps({"duration": 1.0}))
+    _one_line_error(cli("simulate", str(ok), "-o", "/no/such/dir/x.csv"), "/no/such/dir", "no such directory")
+    _one_line_error(cli("simulate", str(tmp_path)), str(tmp_path), "is a directory")
+    _one_line_error(cli("simulate", str(tmp_path / "missing.json")), "missing.json", "no such file")
+    (tmp_path / "bad.json").write_text('{"duration": ')
+    _one_line_error(cli("simulate", str(tmp_path / "bad.json")), "malformed JSON")
+    (tmp_path / "field.json").write_text(json.dumps({"plant": {"tip_mas": 0.05}}))
+    _one_line_error(cli("simulate", str(tmp_path / "field.json")), "plant.tip_mas", "unknown field")
+    (tmp_path / "range.json").write_text(json.dumps({"sample_time": -1}))
+    _one_line_error(cli("design", str(tmp_path / "range.json")), "sample_time")
+    (tmp_path / "bin.json").write_bytes(b"\xff\xfe\x00")
+    _one_line_error(cli("simulate", str(tmp_path / "bin.json")), "not a text")
+    # output is a directory
+    _one_line_error(cli("simulate", str(ok), "-o", str(tmp_path)), "is a directory")
+    # batch: a sweep that is not an object, an unknown mode
+    (tmp_path / "sweep.json").write_text(json.dumps([1, 2]))
+    _one_line_error(cli("batch", str(tmp_path / "sweep.json")), "sweep file")
+    (tmp_path / "mode.json").write_text(json.dumps({"sweep": {"plant.tip_mass": [0.03]}, "mode": "diag"}))
+    _one_line_error(cli("batch", str(tmp_path / "mode.json")), "mode")
+    # usage errors: a missing argument, an unknown option, a bad number
+    assert _one_line_error(cli("simulate"), "SCENARIO.json", "--help").count("error:") == 1
+    _one_line_error(cli("simulate", str(ok), "--frobnicate"), "--frobnicate")
+    _one_line_error(cli("design", "--outer-pole", "fast"), "--outer-pole", "fast")
+    _one_line_error(cli("serve", "--port", "99999"), "port")
+    _one_line_error(cli("serve", "--log-level", "loud"), "--log-level")
+
+
+def test_serve_on_a_taken_port_is_one_line(tmp_path):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        r = cli("serve", "--port", str(port))
+    _one_line_error(r, f"127.0.0.1:{port}", "in use")
+
+
+def test_usage_text_reads_naturally():
+    for cmd in ("simulate", "batch", "design", "serve"):
+        text = cli(cmd, "--help").stdout
+        assert text.startswith(f"Usage: flexarm {cmd} "), text[:80]
+        assert "{" not in text.splitlines()[0] and "<bool>" not in text and "<path>" not in text, text
+    assert "Usage: flexarm simulate [OPTIONS] SCENARIO.json" in cli("simulate", "--help").stdout
+    assert "-o, --output FILE.csv" in cli("simulate", "--help").stdout
+    assert "--outer-pole A" in cli("design", "--help").stdout
+    r = cli()  # no command: the overview, and a non-zero exit
+    assert r.returncode == 2 and "simulate" in r.stderr + r.stdout and "Traceback" not in r.stderr

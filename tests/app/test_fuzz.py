@@ -6,8 +6,7 @@ from schemathesis.checks import not_a_server_error
 
 from app.main import create_app
 from app.settings import Settings
-
-from ..conftest import WITH_VIEWER
+from tests.support.servers import WITH_VIEWER
 
 # small limits keep every generated run cheap; the fuzzer still explores every field
 app = create_app(Settings(max_duration=5.0, max_samples=5001, max_sweep_runs=50), with_viewer=WITH_VIEWER)

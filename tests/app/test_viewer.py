@@ -17,23 +17,18 @@ import threading
 import time
 import urllib.parse
 from collections.abc import Iterator
-from contextlib import asynccontextmanager, contextmanager
 from typing import Any
 
 import httpx
 import numpy as np
 import pytest
-import uvicorn
 import websockets
 import websockets.asyncio.client
-from fastapi import FastAPI
 
 from app.viewer import ArmViewer
-
-try:  # tests/app may or may not be a package
-    from .viser_client import SUBPROTOCOL, ViserTestClient, hub_angle, tip_angle
-except ImportError:
-    from viser_client import SUBPROTOCOL, ViserTestClient, hub_angle, tip_angle  # type: ignore[no-redef]
+from tests.support.servers import viewer_app
+from tests.support.viser_client import SUBPROTOCOL, ViserTestClient, hub_angle, tip_angle
+from tests.support.waiting import wait_until
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -43,42 +38,9 @@ VISER_HTML = (importlib.resources.files("viser") / "client" / "build" / "index.h
 # ------------------------------------------------------------------------------------ fixtures
 
 
-@contextmanager
-def serve_viewer(**kwargs: Any) -> Iterator[tuple[ArmViewer, str, int]]:
-    """A FastAPI app that only includes the viewer, its lifespan starting/stopping it, served by
-    uvicorn on a free loopback port in a thread."""
-    viewer = ArmViewer(host="127.0.0.1", port=0, **kwargs)
-
-    @asynccontextmanager
-    async def lifespan(_app: FastAPI):  # type: ignore[no-untyped-def]
-        viewer.start()
-        yield
-        viewer.stop()
-
-    app = FastAPI(lifespan=lifespan)
-    app.include_router(viewer.router)
-    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, name="test-uvicorn")
-    thread.start()
-    deadline = time.monotonic() + 10
-    while not server.started:
-        assert thread.is_alive() and time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.01)
-    try:
-        yield viewer, f"http://127.0.0.1:{port}", port
-    finally:
-        server.should_exit = True
-        thread.join(15)
-        sock.close()
-        assert not thread.is_alive(), "uvicorn did not stop"
-
-
 @pytest.fixture(scope="module")
 def live() -> Iterator[tuple[ArmViewer, str, int]]:
-    with serve_viewer() as x:
+    with viewer_app() as x:
         yield x
 
 
@@ -116,13 +78,6 @@ def tab_clients(viewer: ArmViewer, tab: str) -> int:
     with viewer._lock:
         st = viewer._tabs.get(tab)
         return 0 if st is None else len(st.clients)
-
-
-def wait_until(pred: Any, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.02)
 
 
 # ------------------------------------------------------------------------------------ the page
@@ -474,7 +429,7 @@ def test_start_stop_leaves_nothing_running() -> None:
         assert not v.running and v.port is None
 
     # the whole app, shut down while a client watches a playback in progress
-    cm = serve_viewer()
+    cm = viewer_app()
     viewer, _base, port = cm.__enter__()
     exited = False
 
@@ -543,14 +498,14 @@ def test_headless_chromium_renders_each_tabs_arm(live: tuple[ArmViewer, str, int
             pa.goto(f"{base}/viser/?tab={tab_a}")
             pb.goto(f"{base}/viser/?tab={tab_b}")
             wait_until(
-                lambda: tab_clients(viewer, tab_a) == tab_clients(viewer, tab_b) == 1, 30, "both pages"
+                lambda: tab_clients(viewer, tab_a) == tab_clients(viewer, tab_b) == 1, 120, "both pages"
             )
             q = urllib.parse.parse_qs(urllib.parse.urlsplit(pa.url).query)
             assert q["websocket"] == [f"ws://127.0.0.1:{port}/viser/ws/{tab_a}"]
             r = make_run(duration=0.5, final=1.2)
             viewer.play(tab_a, r["t"], r["theta_m"], r["theta_t"], r["theta_t_ref"])
             pa.wait_for_function(
-                f"() => Math.abs(({rot})() - {r['theta_m'][-1]}) < 1e-6", polling=100, timeout=40000
+                f"() => Math.abs(({rot})() - {r['theta_m'][-1]}) < 1e-6", polling=100, timeout=120_000
             )
             assert pb.evaluate(rot) == 0.0  # tab B's arm did not move
         finally:

@@ -11,9 +11,15 @@ from typing import Any
 
 import pytest
 
-from .server import ROOT, STATIC_INDEX, chromium_path, in_ci, launch_chromium, running_server
+from tests.support.browser import chromium_path, in_ci, launch_chromium
+from tests.support.servers import ROOT, running_server
+
+STATIC_INDEX = ROOT / "app" / "static" / "index.html"
 
 SCREENSHOTS = ROOT / "artifacts" / "screenshots"
+# every wait in a page is on a condition; this bounds it, generously: two cores shared with other
+# work and a software-rendered 3D view make a page slow, never wrong
+WAIT_MS = 120_000
 VIEWPORT = {"width": 1500, "height": 1000}
 
 
@@ -70,9 +76,9 @@ class Page:
             self.bad_responses.append(f"{resp.status} {resp.url}")
 
     def goto(self, path: str = "/") -> None:
-        self.page.goto(self.base + path, wait_until="load", timeout=20_000)
+        self.page.goto(self.base + path, wait_until="load", timeout=WAIT_MS)
 
-    def wait_run(self, previous: str | None = None, timeout: float = 20_000) -> dict[str, Any]:
+    def wait_run(self, previous: str | None = None, timeout: float = WAIT_MS) -> dict[str, Any]:
         """Wait until the page rendered the `done` frame of a run newer than `previous`."""
         try:
             self.page.wait_for_function(
@@ -123,7 +129,7 @@ def new_page(browser: Any, server_url: str) -> Iterator[Any]:
 
     def make(viewer: bool = True) -> Page:
         ctx = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
-        ctx.set_default_timeout(20_000)
+        ctx.set_default_timeout(WAIT_MS)
         if not viewer:
             # the WebGL viewer costs a core under swiftshader: tests about the plots stub it out
             ctx.route("**/viser/**", lambda route: route.fulfill(
@@ -150,4 +156,4 @@ def pytest_collection_modifyitems(items: list[Any]) -> None:
     for item in items:
         if Path(str(item.fspath)).is_relative_to(here):
             item.add_marker(pytest.mark.browser)
-            item.add_marker(pytest.mark.timeout(120))
+            item.add_marker(pytest.mark.timeout(600))

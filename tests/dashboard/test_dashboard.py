@@ -8,7 +8,7 @@ import time
 import urllib.request
 from typing import Any
 
-from .server import viser_frame
+from tests.support.browser import viser_frame
 
 SIGNALS = ["t", "theta_t_ref", "theta_t", "theta_m_ref", "theta_mr", "theta_m", "error", "u", "gamma"]
 CONTROL_PATHS = [
@@ -183,7 +183,7 @@ def test_csv_download(dash: Any, tmp_path: Any) -> None:
     prev = dash.last_id()
     dash.set_slider("duration", 2.0)
     upd = dash.wait_run(prev)
-    with dash.page.expect_download(timeout=10_000) as dl:
+    with dash.page.expect_download(timeout=120_000) as dl:
         dash.page.click('[data-action="csv"]')
     path = tmp_path / "run.csv"
     dl.value.save_as(path)
@@ -201,7 +201,7 @@ def test_csv_download(dash: Any, tmp_path: Any) -> None:
     srow = list(map(float, server[-1].split(",")))
     assert all(math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12) for a, b in zip(srow, last, strict=True))
     # and the scenario as JSON
-    with dash.page.expect_download(timeout=10_000) as dj:
+    with dash.page.expect_download(timeout=120_000) as dj:
         dash.page.click('[data-action="json"]')
     jpath = tmp_path / "scenario.json"
     dj.value.save_as(jpath)
@@ -274,14 +274,14 @@ def test_viser_iframe_per_tab(new_page: Any) -> None:
         src = p.page.locator("iframe#viewer").get_attribute("src")
         assert src == f"/viser/?tab={tab}"
         frame = viser_frame(p.page)
-        frame.wait_for_function("() => window.__viserMutable !== undefined", timeout=30_000)
+        frame.wait_for_function("() => window.__viserMutable !== undefined", timeout=120_000)
     # a reload keeps the tab's id (sessionStorage), so its 3D scene follows it
     a.page.reload()
     a.wait_run()
     assert a.page.evaluate("window.__tabId") == ids[0]
     # replay: the server answers with a replay frame and the time cursor restarts
     a.page.click('[data-action="replay"]')
-    a.page.wait_for_function("window.__lastReplay", timeout=10_000)
+    a.page.wait_for_function("window.__lastReplay", timeout=120_000)
     assert a.errors == [] and b.errors == []
 
 
@@ -305,7 +305,7 @@ def test_analysis_view(dash: Any) -> None:
     dash.page.fill('[name="sweep_n"]', "9")
     dash.page.click('[data-action="sweep"]')
     dash.page.wait_for_function(
-        "document.querySelector('[data-sweep-status]').textContent.startsWith('done')", timeout=60_000)
+        "document.querySelector('[data-sweep-status]').textContent.startsWith('done')", timeout=120_000)
     prog = dash.page.evaluate(
         "() => { const p = document.querySelector('#sweep-progress'); return [p.value, p.max]; }")
     assert prog == [9, 9]

@@ -26,8 +26,9 @@ import websockets.asyncio.client
 import websockets.exceptions
 
 from app.routers.frontend import static_dir
-from tests.conftest import LiveServer, live_server
-from tests.lab.util import load_class, raw_get, stream_tasks, wait_until
+from tests.lab.util import raw_get, stream_tasks
+from tests.support.servers import LiveServer, ServerProcess, live_server
+from tests.support.waiting import wait_until
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -195,7 +196,7 @@ def test_shutdown_with_jobs_and_streams_running_is_clean_and_leaves_no_thread() 
     ready = threading.Event()
 
     async def clients() -> None:
-        from tests.app.viser_client import ViserTestClient
+        from tests.support.viser_client import ViserTestClient
 
         stream = await ws_connect(f"{s.ws_url}/api/v1/stream?tab=shut1")
         view = await ViserTestClient(f"{s.ws_url}/viser/ws/shut1").connect()
@@ -256,8 +257,7 @@ def load_settings(**kw: Any) -> Any:
 
 def test_sigterm_with_jobs_and_streams_running_exits_cleanly() -> None:
     """`docker stop` sends SIGTERM to `flexarm serve` (PID 1 in the image)."""
-    lc = load_class()
-    srv = lc.ServerProcess()
+    srv = ServerProcess()
     with srv:
         _batch(srv.url, 10000)
 
@@ -471,7 +471,7 @@ def test_oversized_and_deeply_nested_websocket_frames(srv: LiveServer) -> None:
 
 
 def test_a_tab_can_never_read_or_steer_another_tabs_run_or_scene(srv: LiveServer) -> None:
-    from tests.app.viser_client import ViserTestClient
+    from tests.support.viser_client import ViserTestClient
 
     async def go() -> None:
         a = await ws_connect(f"{srv.ws_url}/api/v1/stream?tab=tabAAAA1")

@@ -1,4 +1,5 @@
-"""benchmarks/load_class.py in a short, bounded form: 10 students dragging sliders for 5 s with
+"""The class of benchmarks/load_class.py (tests/support/classload.py) in a short, bounded form:
+10 students dragging sliders for 5 s with
 5 3D views open, against the real `python -m app serve` process. It asserts correctness, not
 speed (the benchmark holds the latency target): no error of any kind, every frame valid and in
 order, every client's last run completed under its own id, each 3D view animated by its own tab's
@@ -12,8 +13,10 @@ from typing import Any
 import httpx
 import pytest
 
-from tests.app.viser_client import decode_frame
-from tests.lab.util import load_class, wait_until
+from tests.support.classload import run_load
+from tests.support.servers import ServerProcess
+from tests.support.viser_client import decode_frame
+from tests.support.waiting import wait_until
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -25,10 +28,9 @@ def _health(url: str) -> dict[str, Any]:
 
 
 def test_a_short_class_is_served_correctly() -> None:
-    lc = load_class()
-    with lc.ServerProcess() as srv:
+    with ServerProcess() as srv:
         out = asyncio.run(asyncio.wait_for(
-            lc.run_load(srv.url, clients=CLIENTS, seconds=SECONDS, interval=0.1, tabs=TABS,
+            run_load(srv.url, clients=CLIENTS, seconds=SECONDS, interval=0.1, tabs=TABS,
                         validate=True, keep_viser_frames=2000, linger=1.5), 120))
 
         def settled() -> bool:

@@ -44,9 +44,10 @@ import pytest
 import websockets
 import websockets.asyncio.client
 
-from tests.lab.util import ROOT, load_class
+from tests.support.ports import free_port
+from tests.support.servers import ROOT
 
-pytestmark = pytest.mark.timeout(420)
+pytestmark = pytest.mark.timeout(1500)  # a wheel, a fresh venv from the index, a first compile
 
 WARM = ("import flexarm_core as f; f.simulate(); f.batch_metrics([f.Scenario()]); "
         "f.sampled_poles_fast(f.Scenario())")  # as in the Dockerfile
@@ -125,7 +126,7 @@ def test_the_wheel_installs_into_a_fresh_venv_and_serves_everything(tmp_path: Pa
     assert any(k.endswith(".nbi") for k in warmed), "numba wrote no cache index"
 
     # the image's CMD, on a free loopback port, from the venv's console script
-    port = load_class().free_port()
+    port = free_port()
     log = tmp_path / "serve.log"
     t0 = time.monotonic()
     with log.open("wb") as err:
@@ -133,11 +134,11 @@ def test_the_wheel_installs_into_a_fresh_venv_and_serves_everything(tmp_path: Pa
                                  str(port)], cwd=home, env=env, stdout=subprocess.DEVNULL, stderr=err)
     base = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 300
         while True:
             assert proc.poll() is None, f"flexarm serve exited: {log.read_text()[-3000:]}"
             with contextlib.suppress(httpx.HTTPError):
-                if httpx.get(f"{base}/healthz", timeout=2).status_code == 200:
+                if httpx.get(f"{base}/healthz", timeout=2).json().get("status") == "ok":
                     break
             assert time.monotonic() < deadline, "flexarm serve did not become healthy"
             time.sleep(0.1)

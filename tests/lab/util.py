@@ -1,36 +1,14 @@
-"""Helpers shared by the lab tests: the load script as a module, raw HTTP, server-side tasks."""
+"""Helpers of the lab tests: raw HTTP, server-side tasks (shared helpers: tests/support)."""
 
 from __future__ import annotations
 
 import asyncio
-import importlib.util
 import socket
-import sys
 import time
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def load_class() -> ModuleType:
-    """benchmarks/load_class.py (not a package) imported by path, once."""
-    name = "flexarm_bench_load_class"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / "load_class.py")
-        assert spec is not None and spec.loader is not None
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod  # dataclasses look their module up while the class is built
-        spec.loader.exec_module(mod)
-    return sys.modules[name]
-
-
-def wait_until(pred: Any, timeout: float, what: str, step: float = 0.02) -> None:
-    deadline = time.monotonic() + timeout
-    while not pred():
-        assert time.monotonic() < deadline, f"timed out after {timeout:g} s waiting for {what}"
-        time.sleep(step)
 
 
 def raw_get(port: int, target: str, headers: dict[str, str] | None = None,
