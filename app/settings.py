@@ -18,6 +18,7 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(1 << 20, ge=1024, description="largest request body [bytes]")
     max_sweep_runs: int = Field(10_000, ge=1, description="most runs in one batch job")
     max_map_samples: int = Field(20_000_000, ge=1, description="most samples in one pole map")
+    max_running_maps: int = Field(2, ge=1, description="pole maps computed at once")
     max_running_jobs: int = Field(2, ge=1, description="batch jobs running at once")
     max_stored_jobs: int = Field(32, ge=1, description="batch jobs kept (running or finished)")
     job_ttl: float = Field(900.0, gt=0, description="how long finished job results are kept [s]")

@@ -15,7 +15,7 @@ import numpy as np
 
 from .fields import ScenarioError, check_field
 from .scenario import Scenario, _field_of
-from .simulator import METRICS, batch_metrics
+from .simulator import METRICS, CancelToken, batch_metrics
 
 __all__ = [
     "MAP_MAX_CELLS",
@@ -166,7 +166,8 @@ def _with(sc: Scenario, sec: str | None, name: str, value: float) -> Scenario:
 
 
 def pole_map(base: Scenario, x: MapAxis, y: MapAxis, metrics: Sequence[str] = (),
-             scenarios: Sequence[Scenario] | None = None) -> PoleMap:
+             scenarios: Sequence[Scenario] | None = None, *,
+             cancel: CancelToken | None = None) -> PoleMap:
     """Run every cell of the map through `batch_metrics`.
 
     Parameters
@@ -180,6 +181,8 @@ def pole_map(base: Scenario, x: MapAxis, y: MapAxis, metrics: Sequence[str] = ()
         ``metrics.<index>``).
     scenarios : sequence of Scenario, optional
         The cells from `map_scenarios`, when the caller built them already.
+    cancel : CancelToken, optional
+        Stops the cells in flight (their metrics then say ``aborted``).
 
     Returns
     -------
@@ -187,7 +190,7 @@ def pole_map(base: Scenario, x: MapAxis, y: MapAxis, metrics: Sequence[str] = ()
     """
     check_metrics(metrics)
     cells = list(scenarios) if scenarios is not None else map_scenarios(base, x, y)
-    rows = batch_metrics(cells)
+    rows = batch_metrics(cells, cancel=cancel)
     shape = (y.num, x.num)
 
     def grid(name: str) -> np.ndarray:

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import asyncio
+import threading
 from typing import Any
 
 from fastapi import APIRouter, Request
-from fastapi.responses import Response
+from fastapi.responses import JSONResponse, Response
 
 from flexarm_core import (
     METRIC_DEFINITIONS,
     METRIC_UNITS,
     MODEL_DEFLECTION_LIMIT,
+    CancelToken,
     MapAxis,
     Scenario,
     ScenarioError,
@@ -39,6 +42,8 @@ async def metrics() -> dict[str, Any]:
     return _CATALOGUE
 
 _TIMING = ("duration", "sample_time")
+_running = 0
+_running_lock = threading.Lock()
 
 
 def _checked_cells(base: Scenario, x: MapAxis, y: MapAxis, settings: Settings) -> list[Scenario]:
@@ -76,8 +81,28 @@ async def map_(request: Request, body: MapRequest) -> Response:
     check_axis(y, "y")
     check_metrics(body.metrics)
 
+    global _running
+    with _running_lock:
+        busy = _running >= settings.max_running_maps
+        if not busy:
+            _running += 1
+    if busy:  # a map holds the batch kernel for up to ~1 s: a few at once, the rest retry
+        return JSONResponse({"detail": f"{settings.max_running_maps} maps are being computed; "
+                             "retry in a moment", "field": None}, status_code=429,
+                            headers={"retry-after": "1"})
+    token = CancelToken()
+
     def work() -> bytes:
         cells = _checked_cells(base, x, y, settings)
-        return dumps(map_payload(pole_map(base, x, y, body.metrics, cells)))
+        return dumps(map_payload(pole_map(base, x, y, body.metrics, cells, cancel=token)))
 
-    return Response(await off_loop(request, work), media_type="application/json")
+    try:
+        task = asyncio.ensure_future(off_loop(request, work))
+        while not task.done():  # a client that left (a newer map, a closed tab) stops the runs
+            await asyncio.wait({task}, timeout=0.1)
+            if not task.done() and await request.is_disconnected():
+                token.cancel()
+        return Response(task.result(), media_type="application/json")
+    finally:
+        with _running_lock:
+            _running -= 1

@@ -3,7 +3,7 @@
 // continuous per-loop margins as a labelled design view, and a robustness sweep over tip mass.
 
 import uPlot from 'uplot';
-import { api, isAbort } from './api.js';
+import { ApiError, api, isAbort } from './api.js';
 import { PoleMap, groupPoles } from './polemap.js';
 import { Heatmap } from './heatmap.js';
 import { NyquistPlot } from './nyquist.js';
@@ -349,7 +349,19 @@ export class AnalysisView {
     r.querySelector('[data-action="map"]').disabled = true;
     const t0 = performance.now();
     try {
-      const m = await api('/api/v1/map', { method: 'POST', body, signal: ctl.signal });
+      let m = null;
+      for (let attempt = 0; ; attempt++) {
+        try {
+          m = await api('/api/v1/map', { method: 'POST', body, signal: ctl.signal });
+          break;
+        } catch (e) {
+          // the server computes a few maps at once and asks the rest to retry (429)
+          if (!(e instanceof ApiError && e.status === 429) || attempt >= 20) throw e;
+          st.textContent = 'the server is busy with other maps: retrying…';
+          await new Promise((res) => setTimeout(res, 1000));
+          if (ctl.signal.aborted) return;
+        }
+      }
       if (ctl.signal.aborted) return;
       m.metrics.spectral_radius = m.spectral_radius;
       this.map = { data: m, key: this._mapKey(base) };

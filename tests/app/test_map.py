@@ -107,3 +107,14 @@ def test_too_many_cells_or_samples(client):
     assert r.status_code == 422 and r.json()["field"] == "y.num"
     assert "samples" in r.json()["detail"]
     assert client.get("/healthz").status_code == 200
+
+
+def test_maps_beyond_the_concurrency_bound_are_told_to_retry(client, monkeypatch):
+    from app.routers import map as map_router
+
+    # as if that many maps were in flight: the next one gets a 429, nothing is computed
+    monkeypatch.setattr(map_router, "_running", client.app.state.settings.max_running_maps)
+    r = client.post("/api/v1/map", json={"x": X, "y": Y})
+    assert r.status_code == 429 and r.headers["retry-after"] == "1"
+    monkeypatch.setattr(map_router, "_running", 0)
+    assert client.post("/api/v1/map", json={"x": X, "y": Y}).status_code == 200
