@@ -86,3 +86,31 @@ def test_heatmap_renders_and_a_click_sets_the_sliders_and_runs(dash: Any) -> Non
     dash.shot("analysis_pole_map")
     assert dash.errors == [], dash.errors
     assert dash.bad_responses == []
+
+
+def test_honest_metrics_in_the_page(dash: Any) -> None:
+    """Definitions on every metric row, the ideal column explained, 'linearised loop stable',
+    and the windup preset's run flagged as outside the beam model and (anti-windup off) wild."""
+    dash.page.wait_for_function(
+        "document.querySelector('[data-metric=stable]').closest('tr').title.startsWith('Linearised')")
+    rows = dash.page.evaluate(
+        "() => [...document.querySelectorAll('#metric-rows tr')].map(r => [r.querySelector('th')"
+        ".textContent, r.title])")
+    assert all(title for _, title in rows), rows
+    assert "Linearised loop stable" in [label for label, _ in rows]
+    assert dash.page.locator("[data-ideal-help]").inner_text().startswith("Ideal: the same controller")
+    assert dash.page.locator('[data-warning="model"]').is_hidden()
+    prev = dash.last_id()
+    dash.page.select_option('select[name="preset"]', "windup")
+    upd = dash.wait_run(prev)
+    assert upd["metrics"]["model_valid"] is False and upd["metrics"]["max_abs_error"] > 10
+    model = dash.page.locator('[data-warning="model"]')
+    assert model.is_visible()
+    assert "0.1 rad" in model.inner_text() and "clamped" in model.inner_text()
+    # anti-windup: the error falls under a radian; the beam still bends past the model
+    prev = dash.last_id()
+    dash.page.check('[name="controller.anti_windup"]')
+    upd = dash.wait_run(prev)
+    assert upd["metrics"]["max_abs_error"] < 1.0
+    dash.shot("dashboard_windup")
+    assert dash.errors == []
