@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
+import threading
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -57,10 +59,42 @@ def serve(
     settings = Settings(**overrides)
     application = create_app(settings)
     typer.echo(f"flexarm dashboard on http://{settings.host}:{settings.port}", err=True)
-    # one worker: the 3D viewer and the jobs live in this process
-    uvicorn.run(application, host=settings.host, port=settings.port, log_level=log_level,
-                ws_max_size=settings.ws_max_message, ws_per_message_deflate=settings.ws_deflate,
-                timeout_graceful_shutdown=5)
+    # one worker: the 3D viewer and the jobs live in this process. On SIGTERM uvicorn stops
+    # accepting, gives open connections shutdown_grace seconds, then runs the lifespan's
+    # shutdown (which sets every run's cancel token and joins nothing without a bound)
+    config = uvicorn.Config(application, host=settings.host, port=settings.port,
+                            log_level=log_level, ws_max_size=settings.ws_max_message,
+                            ws_per_message_deflate=settings.ws_deflate,
+                            timeout_graceful_shutdown=math.ceil(settings.shutdown_grace))
+    exit_after = settings.shutdown_grace + 4.0
+
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame: Any) -> None:
+            _exit_later(sig, exit_after)
+            super().handle_exit(sig, frame)
+
+    Server(config).run()
+
+
+_exit_armed = threading.Event()
+
+
+def _exit_later(sig: int, after: float) -> None:
+    """Exit ``after`` seconds after the first SIGTERM/SIGINT whatever still runs (a run in a
+    worker thread that ignored its cancel token would otherwise hold the interpreter's exit):
+    docker stop and systemd expect a bounded stop. A clean shutdown exits long before."""
+    if _exit_armed.is_set():
+        return
+    _exit_armed.set()
+
+    def bomb() -> None:
+        sys.stderr.write(f"flexarm: still running {after:.0f} s after signal {sig}; exiting now\n")
+        sys.stderr.flush()
+        os._exit(128 + sig)
+
+    t = threading.Timer(after, bomb)
+    t.daemon = True
+    t.start()
 
 
 @app.command()
@@ -112,18 +146,18 @@ def batch(
         _fail("sweep: must map field paths to lists of values")
     try:
         base = Scenario.from_dict(data.get("base") or {})
-        params, scenarios = expand(base, spec, mode, 1_000_000)
+        scenarios = expand(base, spec, mode, 1_000_000)
     except ScenarioError as e:
         _fail(str(e))
-    job = Job(id="cli", mode=mode, sweep=spec, params=params, scenarios=scenarios)
+    job = Job(id="cli", mode=mode, sweep=spec, scenarios=scenarios)
     tty = sys.stderr.isatty()
     with typer.progressbar(length=job.total, label="simulating", file=sys.stderr) as bar:
         for start in range(0, job.total, CHUNK):
             mets = batch_metrics(scenarios[start : start + CHUNK])
-            job.results.extend({"params": params[start + i], "metrics": m} for i, m in enumerate(mets))
+            job.add(start, mets)
             bar.update(len(mets))
             if not tty:  # click draws no bar into a pipe or a log: print the progress as lines
-                done = len(job.results)
+                done = job.done
                 print(f"simulating {done}/{job.total} ({100 * done // job.total}%)", file=sys.stderr)
     text = job.csv()
     if output is None:

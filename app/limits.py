@@ -1,7 +1,14 @@
-"""Request limits enforced before any parsing."""
+"""Request limits: bodies bounded before any parsing, and per-client shares of what the server
+holds (streams, 3D bridges, simulations in flight), so that one client cannot lock a class out."""
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
+import ipaddress
+import threading
+from collections import Counter
+from collections.abc import AsyncIterator, Iterable, Mapping
 from typing import Any
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -98,3 +105,127 @@ async def _reply(send: Send, status: int, detail: str) -> None:
                           (b"content-length", str(len(body)).encode())]
     await send({"type": "http.response.start", "status": status, "headers": headers})
     await send({"type": "http.response.body", "body": body})
+
+
+# ------------------------------------------------------------------------------ who is a client
+
+
+class ClientLimitError(Exception):
+    """One client holds its share already (429 / websocket close 1013)."""
+
+    def __init__(self, detail: str, field: str | None = None) -> None:
+        super().__init__(detail)
+        self.detail = detail
+        self.field = field
+
+
+class ClientIdentity:
+    """Who a request is from: its TCP peer address, or, when the peer is a trusted reverse proxy,
+    the address that proxy names in its header (the right-most entry not itself a trusted proxy,
+    so a client cannot pick its identity by sending the header itself)."""
+
+    def __init__(self, trusted_proxies: Iterable[str] = (), header: str = "x-forwarded-for") -> None:
+        self.nets = [ipaddress.ip_network(p.strip(), strict=False) for p in trusted_proxies if p.strip()]
+        self.header = header.lower().encode("latin-1")
+
+    def _trusted(self, addr: str) -> bool:
+        try:
+            ip = ipaddress.ip_address(addr)
+        except ValueError:
+            return False
+        return any(ip in n for n in self.nets)
+
+    def of(self, scope: Scope | Mapping[str, Any]) -> str:
+        client = scope.get("client")
+        peer = str(client[0]) if client else "unknown"
+        if not self.nets or not self._trusted(peer):
+            return peer
+        values = [v.decode("latin-1") for k, v in scope.get("headers") or [] if k.lower() == self.header]
+        hops = [h.strip() for v in values for h in v.split(",") if h.strip()]
+        for hop in reversed(hops):
+            if not self._trusted(hop):
+                try:
+                    return str(ipaddress.ip_address(hop.strip("[]")))
+                except ValueError:
+                    return peer  # a garbled header: the proxy itself is the client
+        return peer
+
+
+class ClientSlots:
+    """Counted slots per client with a per-client and a total cap; thread-safe."""
+
+    def __init__(self, what: str, per_client: int, total: int, setting: str) -> None:
+        self.what = what
+        self.per_client = per_client
+        self.total = total
+        self.setting = setting
+        self._held: Counter[str] = Counter()
+        self._lock = threading.Lock()
+
+    def acquire(self, client: str) -> None:
+        with self._lock:
+            if self._held[client] >= self.per_client:
+                raise ClientLimitError(f"{self.what}: this client already holds {self.per_client} "
+                                       f"(the server's {self.setting}); close one and retry")
+            if sum(self._held.values()) >= self.total:
+                raise ClientLimitError(f"{self.what}: the server is full ({self.total}); try again later")
+            self._held[client] += 1
+
+    def release(self, client: str) -> None:
+        with self._lock:
+            self._held[client] -= 1
+            if self._held[client] <= 0:
+                del self._held[client]
+
+    def held(self, client: str | None = None) -> int:
+        with self._lock:
+            return self._held[client] if client is not None else sum(self._held.values())
+
+
+class ClientGate:
+    """Simulations in flight per client: at most ``running`` of one client compute at once (the
+    rest wait their turn, so eight heavy requests of one client take two of the pool's threads,
+    not all of them) and at most ``waiting`` more queue; beyond that a 429 right away."""
+
+    def __init__(self, running: int, waiting: int) -> None:
+        self.running = running
+        self.waiting = waiting
+        self._sems: dict[str, asyncio.Semaphore] = {}
+        self._count: Counter[str] = Counter()
+
+    async def enter(self, client: str) -> None:
+        """Wait for this client's turn; ClientLimitError if it has too many in flight."""
+        if self._count[client] >= self.running + self.waiting:
+            raise ClientLimitError(f"requests: this client has {self._count[client]} simulations "
+                                   "in flight (the server's FLEXARM_MAX_REQUESTS_PER_CLIENT); "
+                                   "wait for them")
+        self._count[client] += 1
+        sem = self._sems.setdefault(client, asyncio.Semaphore(self.running))
+        try:
+            await sem.acquire()
+        except BaseException:
+            self._drop(client)
+            raise
+
+    def leave(self, client: str) -> None:
+        sem = self._sems.get(client)
+        if sem is not None:
+            sem.release()
+        self._drop(client)
+
+    def _drop(self, client: str) -> None:
+        self._count[client] -= 1
+        if self._count[client] <= 0:
+            del self._count[client]
+            self._sems.pop(client, None)
+
+    def in_flight(self, client: str | None = None) -> int:
+        return self._count[client] if client is not None else sum(self._count.values())
+
+    @contextlib.asynccontextmanager
+    async def turn(self, client: str) -> AsyncIterator[None]:
+        await self.enter(client)
+        try:
+            yield
+        finally:
+            self.leave(client)

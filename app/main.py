@@ -15,11 +15,14 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from flexarm_core import Scenario, __version__, batch_metrics, simulate
 
-from . import errors
+from . import docs, errors
+from .answers import AnswerBudget
+from .cancel import Tokens
 from .jobs import JobManager
-from .limits import BodyLimit
+from .limits import BodyLimit, ClientGate, ClientIdentity, ClientSlots
 from .routers import batch, design, frontend, health, scenarios, stream
 from .routers import simulate as simulate_router
+from .security import HostAllowList, SecurityHeaders
 from .settings import Settings
 
 log = logging.getLogger("flexarm")
@@ -41,8 +44,17 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         simulate(Scenario())
         batch_metrics([Scenario()])
         app.state.pool = ThreadPoolExecutor(settings.simulate_workers, thread_name_prefix="flexarm-sim")
-        app.state.jobs = JobManager(settings.max_running_jobs, settings.max_stored_jobs,
-                                    settings.job_ttl)
+        app.state.tokens = Tokens()
+        app.state.jobs = JobManager(
+            settings.max_running_jobs, max_active=settings.max_active_jobs,
+            per_client=settings.max_jobs_per_client, max_stored=settings.max_stored_jobs,
+            per_client_stored=settings.max_stored_jobs_per_client,
+            max_stored_runs=settings.max_stored_runs, ttl=settings.job_ttl)
+        app.state.gate = ClientGate(settings.simulations_per_client,
+                                    settings.max_requests_per_client - settings.simulations_per_client)
+        app.state.answers = AnswerBudget(settings.max_answer_bytes)
+        app.state.stream_slots = ClientSlots("streams", settings.max_streams_per_client,
+                                             settings.max_streams, "FLEXARM_MAX_STREAMS_PER_CLIENT")
         app.state.streams = 0
         app.state.loop = asyncio.get_running_loop()
         app.state.viewer = viewer
@@ -53,12 +65,19 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         finally:
             if app.state.viewer is not None:
                 app.state.viewer.stop()
-            app.state.jobs.shutdown()
-            app.state.pool.shutdown(wait=True, cancel_futures=True)
+            # SIGTERM exits within seconds whatever runs: every run's token is set (the core
+            # stops within a few hundred samples), queued work is dropped, nothing is joined
+            # without a bound
+            app.state.tokens.set_all()
+            app.state.jobs.shutdown(timeout=2.0)
+            app.state.pool.shutdown(wait=False, cancel_futures=True)
 
     app = FastAPI(title="flexarm", version=__version__, description=DESCRIPTION,
-                  lifespan=lifespan)
+                  lifespan=lifespan, docs_url=None, redoc_url=None,
+                  responses=errors.responses(400, 422))
     app.state.settings = settings
+    app.state.clients = ClientIdentity(settings.trusted_proxies, settings.client_ip_header)
+    docs.mount(app)
     errors.install(app)
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
               batch.router, stream.router):
@@ -75,6 +94,10 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     if settings.cors_origins:  # none by default: the dashboard is same-origin
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST", "DELETE"], allow_headers=["*"])
+    # outermost: headers on every answer (the refusals below included), then the Host check
+    app.add_middleware(HostAllowList, bind_host=settings.host, allowed=settings.allowed_hosts,
+                       cors_origins=settings.cors_origins)
+    app.add_middleware(SecurityHeaders)
     return app
 
 

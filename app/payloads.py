@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from functools import lru_cache
 from typing import Any
 
@@ -16,7 +17,6 @@ from flexarm_core import (
     design_gpi,
     margins,
     sampled_poles_fast,
-    simulate,
 )
 
 _JSON_OPTS = orjson.OPT_SERIALIZE_NUMPY
@@ -85,10 +85,13 @@ def _num(v: float) -> str:
     return repr(float(v)) if np.isfinite(v) else ""
 
 
-def encode_stream(sc: Scenario, run_id: str, chunk: int) -> tuple[SimulationResult, list[bytes]]:
+def encode_stream(sc: Scenario, run_id: str, chunk: int,
+                  cancel: Any = None) -> tuple[SimulationResult, list[bytes]]:
     """Simulate and pre-encode every frame of a stream (runs in a worker thread, so the event
-    loop only sends bytes)."""
-    r = simulate(sc)
+    loop only sends bytes); ``cancel`` (an app.cancel.CancelToken) stops the run early."""
+    from .cancel import run_simulation
+
+    r = run_simulation(sc, cancel)
     frames = [dumps({"type": "started", "id": run_id, "n": int(r.signals.shape[1]),
                      "dt": sc.sample_time, "design": design_payload(sc)})]
     n = r.signals.shape[1]
@@ -99,3 +102,32 @@ def encode_stream(sc: Scenario, run_id: str, chunk: int) -> tuple[SimulationResu
         frames.append(dumps(part))
     frames.append(dumps({"type": "done", "id": run_id, "metrics": r.metrics}))
     return r, frames
+
+
+# ------------------------------------------------------------------ large answers, in pieces
+# The same bytes as dumps(result_payload(r)) / result_csv(r), produced a piece at a time so a
+# server streams a 200k-sample run (~28 MB of JSON) without ever holding it encoded.
+
+PIECE_SAMPLES = 16384  # samples per JSON piece (~300 KB)
+PIECE_ROWS = 4096  # rows per CSV piece (~700 KB)
+
+
+def result_json_pieces(r: SimulationResult, samples: int = PIECE_SAMPLES) -> Iterator[bytes]:
+    n = r.signals.shape[1]
+    for i, name in enumerate(SIGNALS):
+        head = (b"{" if i == 0 else b",") + orjson.dumps(name) + b":["
+        if n == 0:
+            yield head + b"]"
+            continue
+        for off in range(0, n, samples):
+            body = dumps(r.signals[i, off : off + samples])[1:-1]
+            last = off + samples >= n
+            yield (head if off == 0 else b",") + body + (b"]" if last else b"")
+    yield b',"metrics":' + dumps(r.metrics) + b"}"
+
+
+def result_csv_pieces(r: SimulationResult, rows: int = PIECE_ROWS) -> Iterator[bytes]:
+    yield (",".join(SIGNALS) + "\n").encode()
+    sig = r.signals.T
+    for off in range(0, sig.shape[0], rows):
+        yield "".join(",".join(_num(v) for v in row) + "\n" for row in sig[off : off + rows]).encode()

@@ -8,7 +8,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
-from flexarm_core import ControllerParams, Move, PlantParams, Scenario, SensorParams
+from flexarm_core import SIGNALS, ControllerParams, Move, PlantParams, Scenario, SensorParams
 
 _STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
@@ -134,3 +134,13 @@ class Health(BaseModel):
 def to_scenario(model: BaseModel) -> Scenario:
     """Validated pydantic body -> core Scenario (cross-field checks happen here)."""
     return Scenario.from_dict(model.model_dump())
+
+
+SimulationAnswer = create_model(
+    "SimulationAnswer",
+    __doc__="One run: every signal of SPEC 4, one sample per control period (null where a "
+            "diverged run has no finite value), and the metrics.",
+    **{name: (list[float | None], Field(..., description=f"{name} per sample"))  # type: ignore[call-overload]
+       for name in SIGNALS},
+    metrics=(dict[str, Any], Field(..., description="metrics of the run (SPEC 4)")),
+)

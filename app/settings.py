@@ -33,3 +33,34 @@ class Settings(BaseSettings):
     viser_port: int = Field(0, ge=0, le=65535, description="loopback port of viser (0: any free)")
     cors_origins: list[str] = Field(default_factory=list, description="CORS origins (none by default)")
     simulate_workers: int = Field(8, ge=1, le=64, description="threads running simulations")
+    # --- lab-network hardening (issue 15): who may talk to us, and how much one client may hold
+    allowed_hosts: list[str] = Field(
+        default_factory=list,
+        description="Host names (besides loopback, IP literals, this machine's names and --host) "
+                    "the server answers to; '*.example.edu' matches subdomains (DNS rebinding guard)")
+    trusted_proxies: list[str] = Field(
+        default_factory=list,
+        description="addresses of reverse proxies whose client header is believed (none: every "
+                    "client is its TCP address)")
+    client_ip_header: str = Field("x-forwarded-for",
+                                  description="header a trusted proxy puts the client address in")
+    max_streams_per_client: int = Field(8, ge=1, description="streams one client may hold open")
+    max_bridges_per_client: int = Field(8, ge=1, description="3D views one client may hold open")
+    max_jobs_per_client: int = Field(2, ge=1, description="batch jobs one client may have queued or running")
+    max_active_jobs: int = Field(64, ge=1, description="batch jobs queued or running, all clients")
+    max_stored_jobs_per_client: int = Field(16, ge=1, description="jobs kept for one client")
+    max_stored_runs: int = Field(500_000, ge=1, description="batch runs kept, all clients")
+    max_requests_per_client: int = Field(
+        16, ge=1, description="simulations one client may have running or waiting (429 beyond)")
+    simulations_per_client: int = Field(
+        2, ge=1, description="simulations of one client running at once (the rest wait their turn)")
+    http_send_timeout: float = Field(30.0, gt=0,
+                                     description="an HTTP client that stops reading is dropped [s]")
+    max_answer_bytes: int = Field(
+        256 << 20, ge=1 << 20,
+        description="result arrays held by answers being sent, all clients (503 beyond) [bytes]")
+    run_budget: float = Field(
+        2.0, gt=0, le=600,
+        description="CPU time one run may take before it stops as aborted [s]")
+    shutdown_grace: float = Field(5.0, gt=0, le=60,
+                                  description="how long open connections get to finish on SIGTERM [s]")

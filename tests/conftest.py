@@ -28,7 +28,8 @@ def free_port() -> int:
 
 @pytest.fixture(scope="session")
 def client() -> Iterator[TestClient]:
-    with TestClient(create_app(Settings(), with_viewer=WITH_VIEWER)) as c:
+    # a Host the allow-list knows (TestClient says "testserver" by default)
+    with TestClient(create_app(Settings(), with_viewer=WITH_VIEWER), base_url="http://127.0.0.1") as c:
         yield c
 
 

@@ -18,12 +18,12 @@ from pydantic import ValidationError
 from flexarm_core import ScenarioError
 
 from ..errors import validation_payload
-from ..limits import json_depth_exceeds
+from ..limits import ClientLimitError, json_depth_exceeds
 from ..origin import origin_allowed
 from ..payloads import dumps, encode_stream
-from ..schemas import ScenarioModel, to_scenario
+from ..schemas import ScenarioModel
 from ..settings import Settings
-from .common import check_limits
+from .common import client_of, scenario_from
 
 router = APIRouter(tags=["stream"])
 log = logging.getLogger("flexarm.stream")
@@ -45,6 +45,7 @@ class Stream:
         self.inflight: concurrent.futures.Future[Any] | None = None  # this socket's simulation
         self.receiver: asyncio.Task[Any] | None = None  # the connection's receive loop
         self.dropped = False
+        self.token: Any = None  # the cancel token of the run in flight
 
     async def send(self, data: bytes) -> None:
         if self.closed:
@@ -79,6 +80,8 @@ class Stream:
         await self.send(dumps({"type": "error", "id": run_id, "detail": detail, "field": field}))
 
     async def cancel(self) -> None:
+        if self.token is not None:  # a run still simulating stops within a few hundred samples
+            self.token.set()
         if self.task is not None and not self.task.done():
             self.task.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):
@@ -147,7 +150,7 @@ class Stream:
         try:
             try:
                 model = ScenarioModel.model_validate(scenario if scenario is not None else {})
-                sc = check_limits(to_scenario(model), self.settings)
+                sc = scenario_from(model, self.settings)
             except ValidationError as e:
                 p = validation_payload(list(e.errors()))
                 fld = "scenario" if p["field"] == "body" else f"scenario.{p['field']}"
@@ -162,8 +165,9 @@ class Stream:
             if self.inflight is not None and not self.inflight.done():
                 with contextlib.suppress(Exception):
                     await asyncio.wrap_future(self.inflight)
+            self.token = self.ws.app.state.tokens.new()
             self.inflight = self.ws.app.state.pool.submit(encode_stream, sc, run_id,
-                                                          self.settings.stream_chunk)
+                                                          self.settings.stream_chunk, self.token)
             result, frames = await asyncio.wrap_future(self.inflight)
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
@@ -204,10 +208,20 @@ async def stream(ws: WebSocket) -> None:
     if not TAB_RE.match(tab):
         await ws.close(code=1008, reason="tab: 1-64 characters A-Z a-z 0-9 _ -")
         return
-    if st.streams >= settings.max_streams:
-        await ws.close(code=1013, reason="too many streams; try again later")
+    client = client_of(ws)
+    try:
+        st.stream_slots.acquire(client)
+    except ClientLimitError as e:
+        # accepted, then closed with 1013 "try again later" (as the README says): a browser
+        # sees the code and the reason; a refused handshake would only show a failed connect
+        await ws.accept()
+        await ws.close(code=1013, reason=e.detail[:120])
         return
-    await ws.accept()
+    try:
+        await ws.accept()
+    except BaseException:
+        st.stream_slots.release(client)
+        raise
     st.streams += 1
     s = Stream(ws, tab, settings)
     s.receiver = asyncio.current_task()
@@ -236,3 +250,4 @@ async def stream(ws: WebSocket) -> None:
         s.closed = True
         await s.cancel()
         st.streams -= 1
+        st.stream_slots.release(client)

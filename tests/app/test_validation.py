@@ -76,7 +76,7 @@ def test_deeply_nested_json_is_refused(client):
 @pytest.mark.parametrize(
     "body,field",
     [
-        ({"sweep": {"plant.tip_mass": [0.03, -1.0]}}, "sweep.plant.tip_mass"),
+        ({"sweep": {"plant.tip_mass": [0.03, -1.0]}}, "sweep.plant.tip_mass.1"),
         ({"sweep": {"plant.colour": [1, 2]}}, "sweep.plant.colour"),
         ({"sweep": {"plant.tip_mass": list(range(1, 10002))}}, "sweep"),
         ({"sweep": {"plant.tip_mass": [0.1] * 200, "controller.outer_pole": [1.0] * 200}}, "sweep"),
@@ -86,8 +86,8 @@ def test_deeply_nested_json_is_refused(client):
         ({"sweep": {"plant.tip_mass": [0.1]}, "mode": "diagonal"}, "mode"),
         ({"base": {"plant": {"tip_mass": -1}}, "sweep": {"plant.tip_mass": [0.1]}}, "base.plant.tip_mass"),
         ({"base": {"duration": 100}, "sweep": {"plant.tip_mass": [0.1]}}, "base.duration"),
-        ({"sweep": {"duration": [1.0, 100.0]}}, "sweep[1].duration"),
-    ({"sweep": {"plant.tip_mass": [10**400]}}, "sweep.plant.tip_mass"),
+        ({"sweep": {"duration": [1.0, 100.0]}}, "sweep.duration.1"),
+    ({"sweep": {"plant.tip_mass": [10**400]}}, "sweep.plant.tip_mass.0"),
     ],
 )
 def test_bad_sweeps_name_the_field(client, body, field):
