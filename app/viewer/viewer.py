@@ -113,6 +113,7 @@ class ArmViewer:
         try:
             ws = websock_server(server)  # private: see _on_ws_open
             build_shared_scene(server)
+            ws.on_client_connect(self.bridge.upstream_guard(ws))  # only our bridge connects
             ws.on_client_connect(lambda conn: self._on_ws_open(ws, conn))
             ws.on_client_disconnect(self._on_ws_close)
             server.on_client_connect(self._on_client_connect)

@@ -7,7 +7,7 @@ from typing import Any
 
 import viser
 
-__all__ = ["client_alive", "connection_path", "websock_server"]
+__all__ = ["client_alive", "connection_headers", "connection_of", "connection_path", "websock_server"]
 
 
 def websock_server(server: viser.ViserServer) -> Any:
@@ -37,3 +37,14 @@ def client_alive(client: viser.ClientHandle) -> bool:
         return buf is None or not buf().done
     except Exception:
         return True
+
+
+def connection_of(ws: Any, conn: Any) -> Any:
+    """The raw websockets ServerConnection of ``conn`` (None if unknown)."""
+    return getattr(ws, "_live_connections", {}).get(conn.client_id)
+
+
+def connection_headers(ws: Any, conn: Any) -> Any:
+    """The handshake request headers of ``conn`` (case-insensitive; None if unknown)."""
+    request = getattr(connection_of(ws, conn), "request", None)
+    return getattr(request, "headers", None)

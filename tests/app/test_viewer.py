@@ -212,7 +212,9 @@ def test_bridge_refuses_bad_handshakes(live: tuple[ArmViewer, str, int]) -> None
     wait_until(lambda: viewer.stats()["bridges"] == 0, 30, "bridges closed")
 
 
-def test_viser_listens_on_loopback_only_and_raw_clients_get_no_arm(live: tuple[ArmViewer, str, int]) -> None:
+def test_viser_listens_on_loopback_only_and_refuses_all_but_the_bridge(
+    live: tuple[ArmViewer, str, int],
+) -> None:
     viewer, _base, _port = live
     assert viewer.port is not None
     server = viewer._server
@@ -229,11 +231,23 @@ def test_viser_listens_on_loopback_only_and_raw_clients_get_no_arm(live: tuple[A
             socket.create_connection((addr, viewer.port), timeout=1).close()
 
     async def main() -> None:
-        # straight to the loopback viser, no tab in the path: the shared table, no arm
-        async with ViserTestClient(f"ws://127.0.0.1:{viewer.port}/") as c:
-            await c.wait_for(lambda: ("", "/table") in c.nodes, 30, "table")
-            await asyncio.sleep(0.3)
-            assert c.own("/arm") is None
+        # straight to the loopback viser (a page or a process on the lab machine), even with a
+        # tab path or a browser's Origin: closed with 1008 before viser sends it anything, only
+        # the bridge (which knows the per-process secret) gets a scene
+        for path, headers in (("/", None), (f"/flexarm-tab/{new_tab()}", None),
+                              (f"/flexarm-tab/{new_tab()}", {"Origin": f"http://127.0.0.1:{viewer.port}"}),
+                              ("/", {"x-flexarm-bridge": "guessed"})):
+            async with websockets.asyncio.client.connect(
+                    f"ws://127.0.0.1:{viewer.port}{path}", additional_headers=headers,
+                    subprotocols=[websockets.Subprotocol(SUBPROTOCOL)], open_timeout=10,
+                    ping_interval=None) as ws:
+                got = []
+                with pytest.raises(websockets.exceptions.ConnectionClosed) as e:
+                    async with asyncio.timeout(10):
+                        while True:
+                            got.append(await ws.recv())
+            assert e.value.rcvd is not None and e.value.rcvd.code == 1008, (path, headers)
+            assert got == []  # nothing of the scene reached it
 
     run(main())
 
