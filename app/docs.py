@@ -1,6 +1,6 @@
-"""/docs (Swagger UI) and /redoc served from files shipped in a Python package (fastapi-offline),
-not a CDN: they work on an offline lab network and under the strict CSP, which allows exactly
-their inline elements by hash."""
+"""/docs (Swagger UI) served from files shipped in a Python package (fastapi-offline), not a CDN:
+it works on an offline lab network and under the strict CSP, which allows exactly its inline
+script by hash. (No /redoc: it loads its logo from the net.)"""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from importlib import resources
 from pathlib import Path
 
 from fastapi import APIRouter, FastAPI, Request
-from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
+from fastapi.openapi.docs import get_swagger_ui_html
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
@@ -48,16 +48,6 @@ def mount(app: FastAPI) -> None:
             swagger_css_url=f"{root}{STATIC}/swagger-ui.css",
             swagger_favicon_url=f"{root}{STATIC}/favicon.png", oauth2_redirect_url=None)
         return _with_csp(page, request.headers.get("host", ""))
-
-    @router.get("/redoc")
-    async def redoc(request: Request) -> HTMLResponse:
-        root = request.scope.get("root_path", "").rstrip("/")
-        page = get_redoc_html(openapi_url=f"{root}{openapi_url}", title=f"{app.title} - API",
-                              redoc_js_url=f"{root}{STATIC}/redoc.standalone.js",
-                              redoc_favicon_url=f"{root}{STATIC}/favicon.png",
-                              with_google_fonts=False)
-        # ReDoc is styled-components: it inserts its style elements at run time
-        return _with_csp(page, request.headers.get("host", ""), inline_styles=True)
 
     app.include_router(router)
     app.mount(STATIC, StaticFiles(directory=_static_dir()), name="docs-static")

@@ -151,7 +151,8 @@ def script_hash(text: str | bytes) -> str:
 
 
 def csp(host: str, *, scripts: Iterable[str] = (), styles: Iterable[str] = (),
-        inline_styles: bool = False, wasm: bool = False) -> str:
+        inline_styles: bool = False, wasm: bool = False, connect: Iterable[str] = (),
+        eval_: bool = False) -> str:
     """The policy of every page: everything from this origin only; websockets to this origin
     only (``host`` is the allow-listed Host of the request); no plugins, no framing by others.
     ``scripts``/``styles`` add hashes of a page's inline elements; ``inline_styles`` allows
@@ -159,8 +160,11 @@ def csp(host: str, *, scripts: Iterable[str] = (), styles: Iterable[str] = (),
     script_src = " ".join(["'self'", *scripts])
     if wasm:
         script_src += " 'wasm-unsafe-eval'"
+    if eval_:
+        script_src += " 'unsafe-eval'"
     style_src = " ".join(["'self'", *(["'unsafe-inline'"] if inline_styles else list(styles))])
     ws = f" ws://{host} wss://{host}" if host else ""
+    ws += "".join(f" {c}" for c in connect)
     return "; ".join([
         "default-src 'self'",
         f"script-src {script_src}",

@@ -2,11 +2,10 @@
 
 viser ships its whole client as one ``index.html``: an inline loader script that instantiates a
 small WebAssembly zstd decoder, unpacks a payload (``data-p``) and inserts one ``<style>`` and
-one ``<script type="module">`` with the unpacked text. The policy allows exactly those three
-inline elements by their SHA-256 (computed here by unpacking the payload as the loader does) and
-WebAssembly compilation ('wasm-unsafe-eval', which is not script eval): no 'unsafe-inline'
-script, nothing from another origin. What else the client needs was found by running it in
-Chromium and listening for violations (tests/security/test_browser_security.py).
+one ``<script type="module">`` with the unpacked text. The policy allows exactly those inline
+scripts by their SHA-256 (computed here by unpacking the payload as the loader does): no
+'unsafe-inline' script, nothing from another origin. What else the client needs (see
+``PagePolicy.header``) was found by running it in Chromium and listening for violations.
 """
 
 from __future__ import annotations
@@ -33,9 +32,19 @@ class PagePolicy:
     styles: tuple[str, ...]  # ... and of the inline style elements
 
     def header(self, host: str) -> str:
-        # Mantine (viser's UI kit) sets style attributes and inserts theme style elements at run
-        # time: styles need 'unsafe-inline' (they cannot run code); scripts stay hash-only
-        return csp(host, scripts=self.scripts, inline_styles=True, wasm=True)
+        # What viser's client needs, found in Chromium (no violation left, checked by
+        # tests/security/test_browser_security.py):
+        # - Mantine (its UI kit) sets style attributes and inserts theme style elements at run
+        #   time: styles need 'unsafe-inline' (styles cannot run code);
+        # - it fetch()es embedded data: URLs (its WebAssembly Gaussian-splat sorter, the HDR
+        #   environment map): connect-src data: reads bytes already in the page, sends nothing;
+        # - the sorter is emscripten/embind, which builds its call wrappers with new Function at
+        #   start-up: 'unsafe-eval' (and 'wasm-unsafe-eval' to compile it). That lets the page's
+        #   own code evaluate strings; it does not let anything foreign in: no script runs unless
+        #   its hash is listed (inline handlers like onerror=, injected <script>, other origins
+        #   all stay blocked), and the page connects to this origin only.
+        return csp(host, scripts=self.scripts, inline_styles=True, wasm=True, connect=("data:",),
+                   eval_=True)
 
 
 def _base88(s: str) -> bytes:
