@@ -1,48 +1,42 @@
 """Cancel tokens and work budgets for the server's runs, over the core's compiled checks.
 
-A token is set by DELETE, by a newer stream run, by a client that went away, or by shutdown; the
-core polls it inside the compiled loop (every few hundred samples, and between the runs of a
-batch) and returns early. Every token a request creates is registered with a ``Tokens`` set so
-that shutdown can set them all: SIGTERM exits within seconds whatever is running.
+A token is set by DELETE, by a newer stream run, by a client that went away, by a run's time
+limit, or by shutdown; the core polls it inside the compiled loop (every few hundred samples,
+and between the runs of a batch) and returns early with ``aborted`` saying so. Every token a
+request creates is registered with a ``Tokens`` set so that shutdown can set them all: SIGTERM
+exits within seconds whatever is running.
+
+Two budgets bound a run: the core's work budget (plant work per sample, counted inside the
+loop) and a wall-clock limit (FLEXARM_RUN_SECONDS, through the same token), whichever comes
+first. A run stopped by either is still an answer: its samples up to the stop, its metrics, and
+``metrics.aborted`` naming the cause.
 """
 
 from __future__ import annotations
 
-import inspect
 import threading
 import weakref
 from typing import Any
 
-import flexarm_core as core
-from flexarm_core import Scenario, SimulationResult, batch_metrics, simulate
+from flexarm_core import CancelToken as CoreToken
+from flexarm_core import Scenario, SimulationResult, WorkBudget, batch_metrics, simulate
 
-__all__ = ["CancelToken", "Tokens", "run_metrics", "run_simulation"]
-
-_CoreToken: Any = getattr(core, "CancelToken", None)
-
-
-def _accepts(fn: Any, name: str) -> bool:
-    try:
-        return name in inspect.signature(fn).parameters
-    except (TypeError, ValueError):
-        return False
-
-
-_SIM_CANCEL = _accepts(simulate, "cancel")
-_BATCH_CANCEL = _accepts(batch_metrics, "cancel")
+__all__ = ["CancelToken", "Tokens", "budget_of", "run_metrics", "run_simulation"]
 
 
 class CancelToken:
-    """Set once, read from any thread; ``core`` is what the core's functions poll."""
+    """Set once, read from any thread; ``core`` is what the compiled loop polls."""
 
     def __init__(self) -> None:
         self._event = threading.Event()
-        self.core: Any = _CoreToken() if _CoreToken is not None else self._event
+        self.core = CoreToken()
+        self.reason: str | None = None  # why it was set, when not by its owner
 
-    def set(self) -> None:
+    def set(self, reason: str | None = None) -> None:
+        if not self._event.is_set():
+            self.reason = reason
         self._event.set()
-        if self.core is not self._event:
-            self.core.set()
+        self.core.cancel()
 
     def is_set(self) -> bool:
         return self._event.is_set()
@@ -60,7 +54,7 @@ class Tokens:
         t = CancelToken()
         with self._lock:
             if self.closed:
-                t.set()
+                t.set("the server is shutting down")
             self._live.add(t)
         return t
 
@@ -69,16 +63,35 @@ class Tokens:
             self.closed = True
             live = list(self._live)
         for t in live:
-            t.set()
+            t.set("the server is shutting down")
 
 
-def run_simulation(sc: Scenario, cancel: CancelToken | None = None) -> SimulationResult:
-    if cancel is not None and _SIM_CANCEL:
-        return simulate(sc, cancel=cancel.core)  # type: ignore[call-arg,unused-ignore]
-    return simulate(sc)
+def budget_of(settings: Any) -> WorkBudget:
+    return WorkBudget(float(settings.run_work_base), float(settings.run_work_per_sample))
 
 
-def run_metrics(scenarios: list[Scenario], cancel: CancelToken | None = None) -> list[dict[str, Any]]:
-    if cancel is not None and _BATCH_CANCEL:
-        return batch_metrics(scenarios, cancel=cancel.core)  # type: ignore[call-arg,unused-ignore]
-    return batch_metrics(scenarios)
+def run_simulation(sc: Scenario, cancel: CancelToken | None = None, *,
+                   budget: WorkBudget | None = None, seconds: float | None = None) -> SimulationResult:
+    """One run under the budgets; a run stopped by its time limit says so in ``aborted``."""
+    token = cancel or CancelToken()
+    timer = None
+    if seconds is not None:
+        timer = threading.Timer(seconds, token.set,
+                                kwargs={"reason": f"time budget exceeded: over {seconds:g} s of "
+                                                  "computing (the server's FLEXARM_RUN_SECONDS)"})
+        timer.daemon = True
+        timer.start()
+    try:
+        r = simulate(sc, budget=budget, cancel=token.core)
+    finally:
+        if timer is not None:
+            timer.cancel()
+    aborted = r.metrics.get("aborted")
+    if aborted and token.reason and str(aborted).startswith("cancelled"):
+        r.metrics["aborted"] = f"{token.reason} ({aborted})"
+    return r
+
+
+def run_metrics(scenarios: list[Scenario], cancel: CancelToken | None = None, *,
+                budget: WorkBudget | None = None) -> list[dict[str, Any]]:
+    return batch_metrics(scenarios, budget=budget, cancel=cancel.core if cancel else None)

@@ -17,7 +17,7 @@ from flexarm_core import Scenario, __version__, batch_metrics, simulate
 
 from . import docs, errors
 from .answers import AnswerBudget
-from .cancel import Tokens
+from .cancel import Tokens, budget_of, run_metrics
 from .jobs import JobManager
 from .limits import BodyLimit, ClientGate, ClientIdentity, ClientSlots
 from .routers import batch, design, frontend, health, scenarios, stream
@@ -49,7 +49,8 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
             settings.max_running_jobs, max_active=settings.max_active_jobs,
             per_client=settings.max_jobs_per_client, max_stored=settings.max_stored_jobs,
             per_client_stored=settings.max_stored_jobs_per_client,
-            max_stored_runs=settings.max_stored_runs, ttl=settings.job_ttl)
+            max_stored_runs=settings.max_stored_runs, ttl=settings.job_ttl,
+            run=lambda scs, token: run_metrics(scs, token, budget=budget_of(settings)))
         app.state.gate = ClientGate(settings.simulations_per_client,
                                     settings.max_requests_per_client - settings.simulations_per_client)
         app.state.answers = AnswerBudget(settings.max_answer_bytes)

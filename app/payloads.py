@@ -85,13 +85,14 @@ def _num(v: float) -> str:
     return repr(float(v)) if np.isfinite(v) else ""
 
 
-def encode_stream(sc: Scenario, run_id: str, chunk: int,
-                  cancel: Any = None) -> tuple[SimulationResult, list[bytes]]:
+def encode_stream(sc: Scenario, run_id: str, chunk: int, cancel: Any = None, budget: Any = None,
+                  seconds: float | None = None) -> tuple[SimulationResult, list[bytes]]:
     """Simulate and pre-encode every frame of a stream (runs in a worker thread, so the event
-    loop only sends bytes); ``cancel`` (an app.cancel.CancelToken) stops the run early."""
+    loop only sends bytes); ``cancel`` (an app.cancel.CancelToken), the work ``budget`` and the
+    time limit ``seconds`` stop the run early (see app/cancel.py)."""
     from .cancel import run_simulation
 
-    r = run_simulation(sc, cancel)
+    r = run_simulation(sc, cancel, budget=budget, seconds=seconds)
     frames = [dumps({"type": "started", "id": run_id, "n": int(r.signals.shape[1]),
                      "dt": sc.sample_time, "design": design_payload(sc)})]
     n = r.signals.shape[1]

@@ -59,8 +59,12 @@ class Settings(BaseSettings):
     max_answer_bytes: int = Field(
         256 << 20, ge=1 << 20,
         description="result arrays held by answers being sent, all clients (503 beyond) [bytes]")
-    run_budget: float = Field(
-        2.0, gt=0, le=600,
-        description="CPU time one run may take before it stops as aborted [s]")
+    run_seconds: float = Field(
+        5.0, gt=0, le=600,
+        description="wall time one simulation may take before it stops as aborted [s]")
+    run_work_base: float = Field(
+        2e4, gt=0, description="plant work (friction events, sub-steps) a run may spend at once")
+    run_work_per_sample: float = Field(
+        10.0, gt=0, description="plant work a run may spend per sample on average")
     shutdown_grace: float = Field(5.0, gt=0, le=60,
                                   description="how long open connections get to finish on SIGTERM [s]")

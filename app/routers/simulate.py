@@ -15,7 +15,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
 from ..answers import StreamedAnswer
-from ..cancel import run_simulation
+from ..cancel import budget_of, run_simulation
 from ..errors import ApiError, responses
 from ..payloads import result_csv_pieces, result_json_pieces
 from ..schemas import ScenarioModel, SimulationAnswer
@@ -61,7 +61,9 @@ async def simulate(
                            headers={"retry-after": "5"})
         held["bytes"] = size
         token = st.tokens.new()
-        work = asyncio.ensure_future(off_loop(request, run_simulation, sc, token))
+        budget = budget_of(settings)
+        work = asyncio.ensure_future(off_loop(
+            request, lambda: run_simulation(sc, token, budget=budget, seconds=settings.run_seconds)))
         try:
             result = await asyncio.shield(work)
         except asyncio.CancelledError:  # the client went away: stop the run too

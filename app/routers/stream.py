@@ -17,6 +17,7 @@ from pydantic import ValidationError
 
 from flexarm_core import ScenarioError
 
+from ..cancel import budget_of
 from ..deps import PoolDep, SettingsDep, ViewerDep
 from ..errors import validation_payload
 from ..limits import ClientLimitError, json_depth_exceeds
@@ -174,7 +175,8 @@ class Stream:
                     await asyncio.wrap_future(self.inflight)
             self.token = self.ws.app.state.tokens.new()
             self.inflight = self.pool.submit(encode_stream, sc, run_id, self.settings.stream_chunk,
-                                             self.token)
+                                             self.token, budget_of(self.settings),
+                                             self.settings.run_seconds)
             result, frames = await asyncio.wrap_future(self.inflight)
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
