@@ -127,7 +127,9 @@ async def _refuse(scope: Scope, receive: Receive, send: Send, status: int, detai
     body = orjson.dumps({"detail": detail, "field": field})
     head = {"status": status, "headers": [(b"content-type", b"application/json"),
                                            (b"content-length", str(len(body)).encode()),
-                                           (b"x-content-type-options", b"nosniff")]}
+                                           (b"x-content-type-options", b"nosniff"),
+                                           (b"content-security-policy",
+                                            b"default-src 'none'; frame-ancestors 'none'")]}
     if scope["type"] == "http":
         await send({"type": "http.response.start", **head})
         await send({"type": "http.response.body", "body": body})
