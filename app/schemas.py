@@ -129,6 +129,8 @@ class Health(BaseModel):
     viewer: dict[str, Any]
     jobs: int
     streams: int
+    requests: int = Field(0, description="simulations in flight (running or waiting their turn)")
+    answers_bytes: int = Field(0, description="result bytes held by answers being sent")
 
 
 def to_scenario(model: BaseModel) -> Scenario:

@@ -18,4 +18,6 @@ router = APIRouter(tags=["health"])
 async def healthz(request: Request, jobs: JobsDep, viewer: ViewerDep) -> dict[str, Any]:
     return {"status": "ok", "version": __version__,
             "viewer": viewer.stats() if viewer is not None else {},
-            "jobs": jobs.running(), "streams": request.app.state.streams}
+            "jobs": jobs.running(), "streams": request.app.state.streams,
+            "requests": request.app.state.gate.in_flight(),
+            "answers_bytes": request.app.state.answers.used}
