@@ -39,9 +39,8 @@ import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo root, for tests/support
 
-from tests.support.servers import ServerProcess
-
 from tests.support.classload import cpu_seconds, machine_busy_seconds, rss_mib, run_load, threads_of
+from tests.support.servers import ServerProcess
 
 
 async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Namespace) -> dict[str, Any]:

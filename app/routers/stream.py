@@ -17,15 +17,16 @@ from pydantic import ValidationError
 
 from flexarm_core import ScenarioError
 
+from ..cancel import budget_of
 from ..deps import PoolDep, SettingsDep, ViewerDep
 from ..errors import validation_payload
-from ..limits import json_depth_exceeds
+from ..limits import ClientLimitError, json_depth_exceeds
 from ..origin import origin_allowed
 from ..payloads import dumps, encode_stream
-from ..schemas import ScenarioModel, to_scenario
+from ..schemas import ScenarioModel
 from ..settings import Settings
 from ..tabs import TAB_RE, TAB_RULE
-from .common import check_limits
+from .common import client_of, scenario_from
 
 if TYPE_CHECKING:
     from ..viewer import ArmViewer
@@ -52,6 +53,7 @@ class Stream:
         self.inflight: concurrent.futures.Future[Any] | None = None  # this socket's simulation
         self.receiver: asyncio.Task[Any] | None = None  # the connection's receive loop
         self.dropped = False
+        self.token: Any = None  # the cancel token of the run in flight
 
     async def send(self, data: bytes) -> None:
         if self.closed:
@@ -86,6 +88,8 @@ class Stream:
         await self.send(dumps({"type": "error", "id": run_id, "detail": detail, "field": field}))
 
     async def cancel(self) -> None:
+        if self.token is not None:  # a run still simulating stops within a few hundred samples
+            self.token.set()
         if self.task is not None and not self.task.done():
             self.task.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):
@@ -154,7 +158,7 @@ class Stream:
         try:
             try:
                 model = ScenarioModel.model_validate(scenario if scenario is not None else {})
-                sc = check_limits(to_scenario(model), self.settings)
+                sc = scenario_from(model, self.settings)
             except ValidationError as e:
                 p = validation_payload(list(e.errors()))
                 fld = "scenario" if p["field"] == "body" else f"scenario.{p['field']}"
@@ -169,7 +173,10 @@ class Stream:
             if self.inflight is not None and not self.inflight.done():
                 with contextlib.suppress(Exception):
                     await asyncio.wrap_future(self.inflight)
-            self.inflight = self.pool.submit(encode_stream, sc, run_id, self.settings.stream_chunk)
+            self.token = self.ws.app.state.tokens.new()
+            self.inflight = self.pool.submit(encode_stream, sc, run_id, self.settings.stream_chunk,
+                                             self.token, budget_of(self.settings),
+                                             self.settings.run_seconds)
             result, frames = await asyncio.wrap_future(self.inflight)
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
@@ -208,10 +215,20 @@ async def stream(ws: WebSocket, settings: SettingsDep, pool: PoolDep, viewer: Vi
     if not TAB_RE.match(tab):
         await ws.close(code=1008, reason=f"tab: {TAB_RULE}")
         return
-    if st.streams >= settings.max_streams:
-        await ws.close(code=1013, reason="too many streams; try again later")
+    client = client_of(ws)
+    try:
+        st.stream_slots.acquire(client)
+    except ClientLimitError as e:
+        # accepted, then closed with 1013 "try again later" (as the README says): a browser
+        # sees the code and the reason; a refused handshake would only show a failed connect
+        await ws.accept()
+        await ws.close(code=1013, reason=e.detail[:120])
         return
-    await ws.accept()
+    try:
+        await ws.accept()
+    except BaseException:
+        st.stream_slots.release(client)
+        raise
     st.streams += 1
     s = Stream(ws, tab, settings, pool, viewer)
     s.receiver = asyncio.current_task()
@@ -240,3 +257,4 @@ async def stream(ws: WebSocket, settings: SettingsDep, pool: PoolDep, viewer: Vi
         s.closed = True
         await s.cancel()
         st.streams -= 1
+        st.stream_slots.release(client)
