@@ -22,7 +22,11 @@ from .analysis import (
     sampled_poles,
     sampled_poles_fast,
 )
+from .beam import MAX_MODES, ModalBeam, clamped_frequencies, free_frequencies, modal_beam, \
+    modal_beam_shape
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
+from .disturbances import DISTURBANCE_KINDS, MAX_DISTURBANCES, Disturbance
+from .modal_analysis import free_oscillation_peaks, periodogram_peaks, plant_frequencies
 from .discretize import discretize_inner, discretize_outer
 from .fields import ScenarioError
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
@@ -57,6 +61,18 @@ from .simulator import (
 )
 
 __all__ = [
+    "DISTURBANCE_KINDS",
+    "MAX_DISTURBANCES",
+    "MAX_MODES",
+    "Disturbance",
+    "ModalBeam",
+    "clamped_frequencies",
+    "free_frequencies",
+    "free_oscillation_peaks",
+    "modal_beam",
+    "modal_beam_shape",
+    "periodogram_peaks",
+    "plant_frequencies",
     "DESIGN_LOOPS",
     "DESIGN_VIEW_NOTE",
     "DISCRETIZATIONS",

@@ -292,3 +292,29 @@ def clamped_frequencies(plant: PlantParams) -> np.ndarray:
 def free_frequencies(plant: PlantParams) -> np.ndarray:
     """Natural frequencies with the hub free on its motor, no friction [rad/s], one per mode."""
     return modal_beam(plant).free_frequencies()
+
+
+def modal_beam_shape(plant: PlantParams, theta_m: float, q: np.ndarray,
+                     n_points: int = 32) -> np.ndarray:
+    """Points (n, 2) [m] of the bent beam in the horizontal plane from its modal coordinates
+    (SPEC 6 with the modes of SPEC 8): the hub frame rotated by theta_m, the beam deflected by
+    w(x) = sum_i phi_i(x) q_i (positive in the +theta direction, so the tip sits at angle
+    theta_m + w(L)/L). For the paper's beam, q = [L (theta_t - theta_m)] gives the cubic of
+    `analysis.beam_shape`.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        The true arm (its modes).
+    theta_m : float
+        Hub angle [rad].
+    q : ndarray
+        Modal coordinates q_1..q_N [m] (`SimulationResult.modal[:, k]`).
+    n_points : int
+        Points along the beam.
+    """
+    b = modal_beam(plant)
+    x = np.linspace(0.0, plant.length, n_points)
+    w = np.asarray(q, dtype=float) @ b.shapes(x)
+    c, s = math.cos(theta_m), math.sin(theta_m)
+    return np.column_stack([c * x - s * w, s * x + c * w])

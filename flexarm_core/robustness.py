@@ -114,6 +114,10 @@ def actuator_loop(scenario: Scenario, delay: int | None = None) -> ActuatorLoop:
     delay : int, optional
         Override of the computation delay [samples] (0 or 1).
     """
+    if not scenario.plant.paper_beam:  # the truer arm of SPEC 8: through its modal plant
+        from .modal_analysis import modal_actuator_loop
+
+        return modal_actuator_loop(scenario, delay)
     pl, Ts = scenario.plant, scenario.sample_time
     d = design_gpi(pl, scenario.controller, Ts)
     bo, ao, bi, ai = (np.asarray(v, dtype=float) for v in d.discrete_coefficients())

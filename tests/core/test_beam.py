@@ -9,9 +9,23 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from flexarm_core import PlantParams, Scenario, ScenarioError, design_gpi, simulate, simulate_open_loop
+from flexarm_core import (
+    PlantParams,
+    Scenario,
+    ScenarioError,
+    actuator_loop,
+    actuator_margins,
+    beam_shape,
+    design_gpi,
+    free_oscillation_peaks,
+    modal_beam_shape,
+    plant_frequencies,
+    simulate,
+    simulate_open_loop,
+)
 from flexarm_core import kernel as K
 from flexarm_core.beam import clamped_frequencies, free_frequencies, modal_beam
+from flexarm_core.modal_analysis import modal_actuator_loop
 from flexarm_core.modal_plant import modal_plant
 from flexarm_core.simulator import pack, pack_plant
 
@@ -239,3 +253,54 @@ def test_higher_modes_need_a_beam_with_mass():
         Scenario().replace(**{"plant.modes": 3})
     assert e.value.field == "plant.modes"
     assert Scenario().replace(**ROD).plant.modes == 3
+
+
+def test_the_periodogram_experiment_shows_every_mode():
+    # Fig. 4(b) with the undamped rod: the hub sticks after the pulse and each clamped mode
+    # rings in the gauge torque; the periodogram's peaks sit on the clamped frequencies
+    pl = PlantParams(beam_mass=0.0095, modes=3)
+    peaks = free_oscillation_peaks(pl)
+    np.testing.assert_allclose(peaks, clamped_frequencies(pl), rtol=1e-3)
+    # the paper's model has one
+    p0 = free_oscillation_peaks(PlantParams())
+    assert p0 == pytest.approx([PlantParams().omega0], rel=1e-3)
+    # a little damping and mode 3 (tau = 1 / (zeta w_3) = 0.13 s) is gone in the leakage of
+    # mode 1: the periodogram of the real rig "clearly shows one mode", the second faintly
+    pd = free_oscillation_peaks(PlantParams(beam_mass=0.0095, modes=3, damping_ratio=0.01))
+    np.testing.assert_allclose(pd, clamped_frequencies(pl)[:2], rtol=1e-3)
+
+
+def test_plant_frequencies_payload_and_the_modal_margins():
+    pl = PlantParams(beam_mass=0.0095, modes=3)
+    f = plant_frequencies(pl)
+    assert f["clamped_frequencies"] == pytest.approx(list(clamped_frequencies(pl)))
+    assert len(f["free_frequencies"]) == 3
+    assert all(fr >= cl for fr, cl in zip(f["free_frequencies"], f["clamped_frequencies"],
+                                          strict=True))
+    # the actuator loop through the modal plant: its closed loop is the simulator's
+    sc = Scenario().replace(**ROD, **{"controller.outer_pole": 8.0})
+    H = actuator_loop(sc)
+    assert np.max(np.abs(H.closed_loop_poles())) == pytest.approx(
+        simulate(sc).metrics["spectral_radius"], rel=1e-9)
+    # and with the massless beam the state-space H equals the block formula of the one-mode
+    # loop (both delays)
+    w = np.logspace(-1, 3, 40)
+    for delay in (0, 1):
+        s0 = Scenario().replace(**{"controller.computation_delay": delay})
+        np.testing.assert_allclose(modal_actuator_loop(s0).response(w),
+                                   actuator_loop(s0).response(w), rtol=1e-9)
+    m = actuator_margins(sc, H)
+    assert m.stable and m.phase_margin_deg < 30  # the second mode's crossover: little margin
+
+
+def test_the_modal_beam_shape_bends_to_the_tip_angle():
+    sc = Scenario().ideal().replace(**ROD, **{"controller.outer_pole": 8.0})
+    r = simulate(sc)
+    k = int(np.argmax(np.abs(r.theta_m - r.theta_t)))
+    pts = modal_beam_shape(sc.plant, r.theta_m[k], r.modal[:, k], 64)
+    assert math.atan2(pts[-1, 1], pts[-1, 0]) == pytest.approx(r.theta_t[k], abs=1e-4)
+    assert pts[0] == pytest.approx([0.0, 0.0])
+    # the paper's beam: the cubic of SPEC 6
+    pl = PlantParams()
+    np.testing.assert_allclose(modal_beam_shape(pl, 0.3, [0.5 * (0.25 - 0.3)]),
+                               beam_shape(0.3, 0.25, 0.5), atol=1e-15)
