@@ -22,14 +22,13 @@ from .analysis import (
     sampled_poles,
     sampled_poles_fast,
 )
-from .beam import MAX_MODES, ModalBeam, clamped_frequencies, free_frequencies, modal_beam, \
-    modal_beam_shape
+from .beam import MAX_MODES, ModalBeam, clamped_frequencies, free_frequencies, modal_beam, modal_beam_shape
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
-from .disturbances import DISTURBANCE_KINDS, MAX_DISTURBANCES, Disturbance
-from .modal_analysis import free_oscillation_peaks, periodogram_peaks, plant_frequencies
 from .discretize import discretize_inner, discretize_outer
+from .disturbances import DISTURBANCE_KINDS, MAX_DISTURBANCES, Disturbance
 from .fields import ScenarioError
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
+from .modal_analysis import free_oscillation_peaks, periodogram_peaks, plant_frequencies
 from .params import DISCRETIZATIONS, ControllerParams, PlantParams, SensorParams
 from .polemap import (
     MAP_MAX_CELLS,
@@ -61,25 +60,16 @@ from .simulator import (
 )
 
 __all__ = [
-    "DISTURBANCE_KINDS",
-    "MAX_DISTURBANCES",
-    "MAX_MODES",
-    "Disturbance",
-    "ModalBeam",
-    "clamped_frequencies",
-    "free_frequencies",
-    "free_oscillation_peaks",
-    "modal_beam",
-    "modal_beam_shape",
-    "periodogram_peaks",
-    "plant_frequencies",
     "DESIGN_LOOPS",
     "DESIGN_VIEW_NOTE",
     "DISCRETIZATIONS",
+    "DISTURBANCE_KINDS",
     "MAP_MAX_CELLS",
     "MAP_MAX_PER_AXIS",
     "MAP_METRICS",
+    "MAX_DISTURBANCES",
     "MAX_DURATION",
+    "MAX_MODES",
     "MAX_MOVES",
     "MAX_SAMPLES",
     "METRICS",
@@ -92,10 +82,12 @@ __all__ = [
     "CancelToken",
     "ClosedLoopPoles",
     "ControllerParams",
+    "Disturbance",
     "GPIDesign",
     "LoopAnalysis",
     "LoopMargins",
     "MapAxis",
+    "ModalBeam",
     "Move",
     "Nyquist",
     "PlantParams",
@@ -113,6 +105,7 @@ __all__ = [
     "beam_shape",
     "check_axis",
     "check_metrics",
+    "clamped_frequencies",
     "closed_loop_matrix",
     "computation_delay",
     "design_gpi",
@@ -121,15 +114,21 @@ __all__ = [
     "discretize_inner",
     "discretize_outer",
     "estimate_omega0",
+    "free_frequencies",
     "free_oscillation",
+    "free_oscillation_peaks",
     "ideal_closed_loops",
     "ideal_poles",
     "inner_gains",
     "loop_analysis",
     "loops_of_design",
     "map_scenarios",
+    "modal_beam",
+    "modal_beam_shape",
     "open_loops",
     "outer_gains",
+    "periodogram_peaks",
+    "plant_frequencies",
     "pole_map",
     "sampled_closed_loop",
     "sampled_plant",
