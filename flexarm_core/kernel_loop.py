@@ -24,6 +24,7 @@ from numba import njit, prange
 from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .kernel_control import design_from_params, gpi_output, gpi_update
 from .kernel_metrics import compute_metrics
+from .kernel_modal import loop_matrices_modal, step_sample, tip_coefficient, unpack
 from .kernel_plant import _expm_aug, plant_matrices, step_plant
 from .kernel_reference import reference_at
 from .kernel_slots import (
@@ -105,10 +106,15 @@ def _stop(out, k, h):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run_one(P, mv, u_open, cancel, out, met, F):
+def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     """Simulate one run: signals into out (N_SIGNALS, n), results into met (N_RESULTS: the
     metrics, then M_DIVERGED, M_ABORT, M_ABORT_T, M_WORK, M_N_OK), the linearised sampled
     closed-loop matrix into F (N_LOOP_MAX square, zero-padded).
+
+    The plant: the paper's one-mode arm (4 states, below) when MP is empty, else the modal
+    plant of SPEC 8 (`kernel_modal`; MP from `modal_plant.ModalPlant.flat`) with the loads
+    dist ((n, 4) [kind, start, stop, value], `disturbances.disturbances_array`); its state
+    goes into XS (nx, n) when XS has rows.
 
     P: parameters (P_* slots); mv: moves (n_moves, 4) [from, to, start, duration]; u_open: the
     applied voltages when P[P_OPEN_LOOP] is set (else unused, may be empty); cancel: the caller's
@@ -126,7 +132,7 @@ def run_one(P, mv, u_open, cancel, out, met, F):
     met[M_ABORT] = ABORT_NONE
     d = np.empty(N_DESIGN)
     design_from_params(P, d)
-    sampled_loop_matrix(P, d, F)
+    sampled_loop_matrix(P, d, F, MP)
     if cancel[T_CANCEL] != 0:
         _stop(out, 0, h)
         met[M_ABORT] = ABORT_CANCELLED
@@ -163,6 +169,14 @@ def run_one(P, mv, u_open, cancel, out, met, F):
     ms = mv[:, 2]
     md = mv[:, 3]
     n_ok = N
+    # the modal plant (SPEC 8): X = [theta, q.., theta', q'..]
+    modal = MP.size > 0
+    nx, nsub, hs, wmax, Am, Bcm, Esub, _, mdm, jimp, ytht, ygam = unpack(MP)
+    X = np.zeros(nx)
+    Wm = np.empty((8, max(nx, 1)))
+    brk = np.empty(2 * dist.shape[0] + 2)
+    tipcoef = tip_coefficient(mdm)
+    keep_x = XS.shape[0] > 0
     for k in range(N):
         if k % every == 0 and k > 0 and cancel[T_CANCEL] != 0:
             _stop(out, k, h)
@@ -172,7 +186,16 @@ def run_one(P, mv, u_open, cancel, out, met, F):
             break
         t = k * h
         reference_at(t, mf, mt, ms, md, r)
-        gam = c * (x[0] - x[2])
+        if modal:
+            gam = 0.0
+            tht = 0.0
+            for i in range(nx):
+                gam += ygam[i] * X[i]
+                tht += ytht[i] * X[i]
+            x[0] = X[0]
+            x[2] = tht
+        else:
+            gam = c * (x[0] - x[2])
         # sensors: in floating point (an integer rounding would overflow for a tiny resolution)
         thm_meas = x[0] if res <= 0.0 else np.floor(x[0] / res + 0.5) * res
         gam_meas = gam + noise[k] if has_noise else gam
@@ -201,10 +224,16 @@ def run_one(P, mv, u_open, cancel, out, met, F):
         out[S_GAMMA, k] = gam
         out[S_THETA_M_MEAS, k] = thm_meas
         out[S_GAMMA_MEAS, k] = gam_meas
+        if modal and keep_x:
+            for i in range(nx):
+                XS[i, k] = X[i]
         if k == N - 1:
             break
+        if modal:
+            mode = step_sample(X, mode, u, t, h, dist, Am, Bcm, Esub, hs, nsub, wmax, mdm,
+                               kmot * n, n * Gc, tipcoef, jimp, Wm, brk, work)
         # fast paths (no friction event in this sample); anything else goes to step_plant
-        if mode != 0:
+        elif mode != 0:
             tin = (kmot * u - Gc * mode) / n
             y0 = Eh[0, 0] * x[0] + Eh[0, 1] * x[1] + Eh[0, 2] * x[2] + Eh[0, 3] * x[3] + Eh[0, 4] * tin
             y1 = Eh[1, 0] * x[0] + Eh[1, 1] * x[1] + Eh[1, 2] * x[2] + Eh[1, 3] * x[3] + Eh[1, 4] * tin
@@ -229,7 +258,8 @@ def run_one(P, mv, u_open, cancel, out, met, F):
                     x[2] = x[0] + d0 * cwh + v0 / W * swh
                     x[3] = -d0 * W * swh + v0 * cwh
                     continue
-        mode = step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp, work)
+        if not modal:
+            mode = step_plant(x, mode, u, h, Eh, M, bvec, W2, c, kmot, n, Gc, xe, tmp, work)
         total = work[0] + work[1] + work[2]
         if total > work_base + work_rate * (k + 1):
             # the plant's event handling costs more than any sane run: stop and say why
@@ -287,33 +317,41 @@ def loop_matrices(P, d):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def sampled_loop_matrix(P, d, F):
-    """Closed-loop matrix of `loop_matrices` into F (zero-padded to N_LOOP_MAX); returns its
-    size: N_LOOP, or N_LOOP + 1 with a computation delay (the delayed voltage is a state)."""
-    Phi, Gam, K = loop_matrices(P, d)
+def sampled_loop_matrix(P, d, F, MP):
+    """Closed-loop matrix of `loop_matrices` (or `kernel_modal.loop_matrices_modal` when MP
+    holds a modal plant) into F (zero-padded to N_LOOP_MAX); returns its size: the loop's
+    states, plus one with a computation delay (the delayed voltage is a state)."""
+    if MP.size > 0:
+        Phi, Gam, K = loop_matrices_modal(P, d, MP)
+    else:
+        Phi, Gam, K = loop_matrices(P, d)
+    nl = Phi.shape[0]
     F[:, :] = 0.0
     if P[P_DELAY] != 0.0:
-        F[:N_LOOP, :N_LOOP] = Phi
-        F[:N_LOOP, N_LOOP] = Gam
-        F[N_LOOP, :N_LOOP] = K
-        return N_LOOP + 1
-    for i in range(N_LOOP):
-        for j in range(N_LOOP):
+        F[:nl, :nl] = Phi
+        F[:nl, nl] = Gam
+        F[nl, :nl] = K
+        return nl + 1
+    for i in range(nl):
+        for j in range(nl):
             F[i, j] = Phi[i, j] + Gam[i] * K[j]
-    return N_LOOP
+    return nl
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def run_batch(P, MV, NMV, NS, cancel, keep, OUT, MET, FM):
+def run_batch(P, MV, NMV, NS, cancel, keep, OUT, MET, FM, MPS, NMP, DIST, ND):
     """Many runs in parallel through `run_one`. P: (runs, N_PARAMS); MV: (runs, max_moves, 4)
     with NMV moves each; NS: samples per run; OUT: (runs, N_SIGNALS, max samples) when keep,
-    else unused (scratch per run); MET: (runs, N_RESULTS); FM: (runs, N_LOOP_MAX, N_LOOP_MAX)."""
+    else unused (scratch per run); MET: (runs, N_RESULTS); FM: (runs, N_LOOP_MAX, N_LOOP_MAX);
+    MPS: (runs, max len) modal plants with NMP floats each (0: the one-mode arm); DIST: (runs,
+    max loads, 4) with ND loads each."""
     R = P.shape[0]
     for i in prange(R):
         ns = NS[i]
         out = OUT[i, :, :ns] if keep else np.empty((N_SIGNALS, ns))
         cancel[T_STARTED] += 1  # approximate: increments from several threads may collide
-        run_one(P[i], MV[i, :NMV[i], :], np.empty(0), cancel, out, MET[i], FM[i])
+        run_one(P[i], MV[i, :NMV[i], :], np.empty(0), cancel, out, MET[i], FM[i],
+                MPS[i, :NMP[i]].copy(), DIST[i, :ND[i], :].copy(), np.empty((0, 0)))
     return R
 
 
