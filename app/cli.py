@@ -183,6 +183,11 @@ def _dtf(tf: Any) -> str:
     return f"num {[float(f'{v:.6g}') for v in num]} den {[float(f'{v:.6g}') for v in den]}"
 
 
+from .cli_export import export_command  # noqa: E402  (its own module: independent of the above)
+
+app.command("export")(export_command)
+
+
 def main() -> None:
     app()
 

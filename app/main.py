@@ -19,6 +19,7 @@ from . import errors
 from .jobs import JobManager
 from .limits import BodyLimit
 from .routers import batch, design, frontend, health, scenarios, stream
+from .routers import export as export_router
 from .routers import simulate as simulate_router
 from .settings import Settings
 
@@ -63,6 +64,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
               batch.router, stream.router):
         app.include_router(r)
+    app.include_router(export_router.router)
     viewer = None
     if with_viewer:
         from .viewer import ArmViewer

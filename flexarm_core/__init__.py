@@ -17,6 +17,7 @@ from .analysis import (
     sampled_poles_fast,
 )
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
+from .export import EXPORT_LANGUAGES, ControllerExport, export_controller
 from .fields import ScenarioError
 from .params import DISCRETIZATIONS, ControllerParams, PlantParams, SensorParams
 from .reference import MAX_MOVES, Move, Reference
@@ -34,12 +35,14 @@ from .simulator import (
 
 __all__ = [
     "DISCRETIZATIONS",
+    "EXPORT_LANGUAGES",
     "MAX_DURATION",
     "MAX_MOVES",
     "MAX_SAMPLES",
     "METRICS",
     "METRIC_UNITS",
     "SIGNALS",
+    "ControllerExport",
     "ControllerParams",
     "GPIDesign",
     "Margins",
@@ -55,6 +58,7 @@ __all__ = [
     "bode",
     "design_gpi",
     "estimate_omega0",
+    "export_controller",
     "free_oscillation",
     "ideal_closed_loops",
     "ideal_poles",

@@ -14,9 +14,9 @@ from ..scenario import Scenario
 from .codegen import c_sources, python_sources
 from .constants import ControllerConstants, controller_constants
 
-__all__ = ["LANGUAGES", "ControllerExport", "export_controller"]
+__all__ = ["EXPORT_LANGUAGES", "ControllerExport", "export_controller"]
 
-LANGUAGES = ("c", "python")
+EXPORT_LANGUAGES = ("c", "python")
 # a fixed timestamp keeps the zip of one scenario byte-identical from export to export
 _ZIP_DATE = (2020, 1, 1, 0, 0, 0)
 
@@ -118,8 +118,8 @@ def export_controller(scenario: Scenario | dict[str, Any] | None, lang: str) -> 
     ScenarioError
         ``lang`` for an unknown language; the field's path for a bad scenario.
     """
-    if lang not in LANGUAGES:
-        raise ScenarioError("lang", f"must be one of {', '.join(LANGUAGES)}, got {lang!r}")
+    if lang not in EXPORT_LANGUAGES:
+        raise ScenarioError("lang", f"must be one of {', '.join(EXPORT_LANGUAGES)}, got {lang!r}")
     sc = scenario if isinstance(scenario, Scenario) else Scenario.from_dict(scenario)
     _check_supported(sc)
     k = controller_constants(sc)

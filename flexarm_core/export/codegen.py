@@ -15,7 +15,7 @@ MAX_LISTED_MOVES = 8  # the header comment lists this many moves; the tables hol
 
 def lit(v: float) -> str:
     """A double as a C / Python literal that reads back as the same double."""
-    s = "%.17g" % float(v)
+    s = f"{float(v):.17g}"  # %.17g
     return s if any(ch in s for ch in ".en") else s + ".0"
 
 

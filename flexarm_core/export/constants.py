@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from .. import __version__
 from ..design import design_gpi
 from ..scenario import Scenario
 from ..simulator import pack
@@ -108,7 +107,7 @@ class ControllerConstants:
     discretization: str
     scenario: dict[str, Any]
     digest: str
-    version: str = __version__
+    version: str
 
 
 def _first_k(pred: Any, guess: float) -> int:
@@ -129,6 +128,8 @@ def controller_constants(scenario: Scenario) -> ControllerConstants:
     ScenarioError
         If the scenario asks for a controller feature the export does not cover.
     """
+    from .. import __version__  # here: the package imports this module while it initialises
+
     d = design_gpi(scenario.plant, scenario.controller, scenario.sample_time)
     p, bo, ao, bi, ai, mv = pack(scenario, d)
     J, nu, kmot, n = float(p[0]), float(p[1]), float(p[2]), float(p[3])
@@ -160,4 +161,5 @@ def controller_constants(scenario: Scenario) -> ControllerConstants:
         outer_pole=co.outer_pole, inner_pole=co.inner_pole, design_tip_mass=co.design_tip_mass,
         discretization=co.discretization,
         scenario=sc_dict, digest=hashlib.sha256(canon.encode()).hexdigest()[:16],
+        version=__version__,
     )
