@@ -13,9 +13,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from ..design import design_gpi
+import numpy as np
+
 from ..scenario import Scenario
-from ..simulator import pack
+from ..simulator import K, pack
 
 __all__ = ["ControllerConstants", "controller_constants", "sigma_table"]
 
@@ -123,20 +124,15 @@ def _first_k(pred: Any, guess: float) -> int:
 def controller_constants(scenario: Scenario) -> ControllerConstants:
     """The exported controller's constants for `scenario` (what `simulate` runs with).
 
-    Raises
-    ------
-    ScenarioError
-        If the scenario asks for a controller feature the export does not cover.
+    The design vector comes from the compiled loop's own design routine on the simulator's
+    own parameter vector, so each coefficient is the double the simulation used.
     """
     from .. import __version__  # here: the package imports this module while it initialises
 
-    d = design_gpi(scenario.plant, scenario.controller, scenario.sample_time)
-    p, bo, ao, bi, ai, mv = pack(scenario, d)
-    J, nu, kmot, n = float(p[0]), float(p[1]), float(p[2]), float(p[3])
-    c, umax, h, w2d = float(p[5]), float(p[8]), float(p[9]), float(p[11])
-    # the compiled loop's own expressions, so that the doubles are bit for bit its doubles
-    A = kmot / (n * J)
-    B = nu / J
+    P, mv = pack(scenario)
+    d = np.empty(K.N_DESIGN)
+    K.design_from_params(P, d)
+    h = float(P[K.P_TS])
     moves = tuple((float(r[0]), float(r[1]), float(r[2]), float(r[3])) for r in mv)
     k_start: list[int] = []
     k_done: list[int] = []
@@ -149,15 +145,22 @@ def controller_constants(scenario: Scenario) -> ControllerConstants:
     sc_dict = scenario.to_dict()
     canon = json.dumps(sc_dict, sort_keys=True, separators=(",", ":"))
     co = scenario.controller
+
+    def g(slot: int) -> float:
+        return float(d[slot])
+
     return ControllerConstants(
-        sample_time=h, w2=w2d, A=A, B=B, stiffness=c, kn=kmot * n, voltage_limit=umax,
-        bo=(float(bo[0]), float(bo[1])), ao=(float(ao[0]), float(ao[1])),
-        bi=(float(bi[0]), float(bi[1]), float(bi[2])), ai=(float(ai[0]), float(ai[1]), float(ai[2])),
-        anti_windup=bool(p[12] != 0.0),
-        computation_delay=int(getattr(co, "computation_delay", 0)),
+        sample_time=h, w2=g(K.D_W2), A=g(K.D_A), B=g(K.D_B), stiffness=float(P[K.P_C]),
+        # the loop divides by (P[P_KMOT] * P[P_N]): the same product, the same double
+        kn=float(P[K.P_KMOT]) * float(P[K.P_N]), voltage_limit=float(P[K.P_UMAX]),
+        bo=(g(K.D_BO0), g(K.D_BO1)), ao=(1.0, g(K.D_AO1)),
+        bi=(g(K.D_BI0), g(K.D_BI1), g(K.D_BI2)), ai=(1.0, g(K.D_AI1), g(K.D_AI2)),
+        anti_windup=bool(P[K.P_ANTI_WINDUP] != 0.0),
+        computation_delay=int(P[K.P_DELAY]),
         moves=moves, move_k_start=tuple(k_start), move_k_done=tuple(k_done),
         k_freeze=max(k_done),
-        gamma=d.gamma, alpha=d.alpha,
+        gamma=(g(K.D_GAMMA2), g(K.D_GAMMA1), g(K.D_GAMMA0)),
+        alpha=(g(K.D_ALPHA3), g(K.D_ALPHA2), g(K.D_ALPHA1), g(K.D_ALPHA0)),
         outer_pole=co.outer_pole, inner_pole=co.inner_pole, design_tip_mass=co.design_tip_mass,
         discretization=co.discretization,
         scenario=sc_dict, digest=hashlib.sha256(canon.encode()).hexdigest()[:16],
