@@ -156,3 +156,24 @@ def test_a_non_finite_sensor_value_latches_zero_volts(tmp_path: Path) -> None:
     u, _, _ = run_replay([str(exe)], "\n".join(lines) + "\n")
     np.testing.assert_array_equal(u[:k_bad], r.u[:k_bad])
     assert np.all(u[k_bad:] == 0.0)
+
+
+def test_the_replayed_runs_cover_every_feature() -> None:
+    """The equality above is only as good as the runs: each feature must really occur."""
+    runs = {name: simulated(name) for name in SCENARIOS}
+
+    def some(pred) -> bool:  # type: ignore[no-untyped-def]
+        return any(pred(sc, r) for sc, r in runs.values())
+
+    assert some(lambda sc, r: sc.plant.coulomb_friction > 0)
+    assert some(lambda sc, r: sc.sensors.torque_noise > 0)
+    assert some(lambda sc, r: sc.sensors.encoder_resolution > 0)
+    assert some(lambda sc, r: len(sc.reference.moves) >= 3)
+    for aw in (False, True):
+        for delay in (0, 1):
+            assert some(lambda sc, r, aw=aw, delay=delay: sc.controller.anti_windup == aw
+                        and sc.controller.computation_delay == delay
+                        and r.metrics["saturated_fraction"] > 0.01), (aw, delay)
+    assert {sc.controller.discretization for sc, _ in runs.values()} == {
+        "tustin", "zoh", "foh", "backward_diff", "euler"}
+    assert {sc.sample_time for sc, _ in runs.values()} >= {0.001, 0.002, 0.004, 0.005}

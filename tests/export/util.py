@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from flexarm_core import SIGNALS, Scenario, SimulationResult, export_controller, simulate
+from flexarm_core import Scenario, SimulationResult, export_controller, simulate
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
@@ -43,6 +43,16 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "reference": {"moves": [{"to": 2.0, "start": 0.1, "duration": 0.25},
                                 {"to": 0.0, "start": 1.5, "duration": 0.25}]},
         "duration": 3.0},
+    # computation delay: u_k applied over [t_k+1, t_k+2)
+    "delay_paper": {"controller": {"computation_delay": 1}},
+    "delay_noise_windup_anti_windup": {
+        **_WINDUP, "controller": {"computation_delay": 1, "anti_windup": True},
+        "sensors": {"torque_noise": 0.001, "seed": 2}},
+    "delay_saturating_no_anti_windup_tustin_4ms": {
+        "controller": {"computation_delay": 1, "outer_pole": 10, "inner_pole": 70},
+        "reference": {"moves": [{"to": 2.5, "start": 0.1, "duration": 0.4},
+                                {"to": 1.0, "start": 1.0, "duration": 0.3}]},
+        "sample_time": 0.004, "duration": 3.0},
     "euler_perfect_sensors_no_friction": {
         "controller": {"discretization": "euler", "inner_pole": 80},
         "plant": {"coulomb_friction": 0.0, "tip_mass": 0.02},
@@ -61,14 +71,6 @@ def gcc() -> str:
 
 def measured(r: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
     """What the simulated controller saw: the run's theta_m_meas and gamma_meas."""
-    if "theta_m_meas" not in SIGNALS:  # until the core's measured signals are merged
-        from flexarm_core.kernel import noise_sequence
-
-        se = r.scenario.sensors
-        res = se.encoder_resolution
-        thm = r.theta_m if res <= 0 else np.floor(r.theta_m / res + 0.5) * res
-        noise = noise_sequence(se.seed, r.t.size, se.torque_noise)
-        return thm, (r.gamma + noise if noise.size == r.t.size else r.gamma)
     return np.asarray(r.theta_m_meas), np.asarray(r.gamma_meas)
 
 
