@@ -3,33 +3,31 @@
 
 import './export.css';
 import { ApiError, errorDetail } from './api.js';
-
-export const EXPORT_LANGS = ['c', 'python'];
+import { scenario } from './state.js';
 
 /** The file name of a Content-Disposition header (`attachment; filename="x.zip"`), or `fallback`. */
 export function filenameFrom(disposition, fallback = 'flexarm_controller.zip') {
   const m = /filename\*?=(?:UTF-8'')?"?([^";]+)"?/i.exec(disposition ?? '');
-  const name = m ? decodeURIComponent(m[1].trim()) : '';
+  let name;
+  try {
+    name = m ? decodeURIComponent(m[1].trim()) : '';
+  } catch {
+    name = ''; // a malformed %-escape
+  }
   // a bare file name only: never a path the browser would have to sanitise
   return /^[\w.-]+$/.test(name) ? name : fallback;
 }
 
 /** POST the scenario to the export endpoint; resolves to {blob, filename}, or throws an ApiError
- * naming the offending field. */
-export async function fetchExport(scenario, lang, fetchImpl = fetch) {
-  if (!EXPORT_LANGS.includes(lang)) throw new ApiError(400, `lang: must be one of ${EXPORT_LANGS.join(', ')}`, 'lang');
+ * naming the offending field (the server validates the scenario and the language). */
+export async function fetchExport(sc, lang, fetchImpl = fetch) {
   const res = await fetchImpl(`/api/v1/export?lang=${encodeURIComponent(lang)}`, {
     method: 'POST',
     headers: { 'Content-Type': 'application/json' },
-    body: JSON.stringify(scenario),
+    body: JSON.stringify(sc),
   });
   if (!res.ok) {
-    let body = null;
-    try {
-      body = await res.json();
-    } catch {
-      body = null;
-    }
+    const body = await res.json().catch(() => null);
     const { detail, field } = errorDetail(body, res.status);
     throw new ApiError(res.status, detail, field);
   }
@@ -46,13 +44,17 @@ function saveBlob(blob, name) {
   setTimeout(() => URL.revokeObjectURL(a.href), 10000);
 }
 
+/** @type {ReturnType<typeof setTimeout> | undefined} */
+let notifyTimer;
+
+/** Say why an export failed, in the dashboard's toast. */
 function notify(root, text) {
   const el = root.querySelector('[data-toast]');
   if (!el) return;
   el.textContent = text;
   el.hidden = false;
-  clearTimeout(notify.timer);
-  notify.timer = setTimeout(() => (el.hidden = true), 6000);
+  clearTimeout(notifyTimer);
+  notifyTimer = setTimeout(() => (el.hidden = true), 6000);
 }
 
 /** Wire the button `[data-action="export-controller"]` (and its language select
@@ -77,11 +79,6 @@ export function installExport(root, getScenario) {
   });
 }
 
-// Until main.js offers a hook, take the scenario of the controls (as the JSON button does) from
-// the dashboard's page handle, which main.js sets as window.__flexarm.
-if (typeof window !== 'undefined' && typeof document !== 'undefined') {
-  installExport(document, () => {
-    const fx = window.__flexarm;
-    return typeof fx?.scenario === 'function' ? fx.scenario() : (fx?.run?.current?.scenario ?? null);
-  });
-}
+// main.js imports this module once: the button then exports what the controls say, as the JSON
+// button does (a run that is still on its way does not change which scenario that is)
+if (typeof document !== 'undefined') installExport(document, scenario);

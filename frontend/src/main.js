@@ -25,6 +25,7 @@ import { mountViewer, viewer } from './viewerpanel.js';
 import { onConn, showError, toast } from './status.js';
 import { onFrame, scheduleRun } from './runcontrol.js';
 import { uniqueTabId } from './tabid.js';
+import './export.js'; // the "Export controller" button (wires itself to the controls' scenario)
 
 async function boot() {
   buildControls();

@@ -10,6 +10,7 @@ describe('filenameFrom', () => {
   it('falls back on a missing header or a name with a path in it', () => {
     expect(filenameFrom(null)).toBe('flexarm_controller.zip');
     expect(filenameFrom('attachment; filename="../../etc/passwd"')).toBe('flexarm_controller.zip');
+    expect(filenameFrom("attachment; filename*=UTF-8''%E0%A4%A")).toBe('flexarm_controller.zip');
   });
 });
 
@@ -41,9 +42,9 @@ describe('fetchExport', () => {
     const f = fakeFetch(422, { detail: 'plant.tip_mass: must be >= 0.0001', field: 'plant.tip_mass' });
     await expect(fetchExport({}, 'c', f.impl)).rejects.toMatchObject({ status: 422, field: 'plant.tip_mass' });
   });
-  it('refuses an unknown language before asking the server', async () => {
-    const f = fakeFetch(200, '');
+  it("passes the server's refusal of a language on, naming lang", async () => {
+    const f = fakeFetch(422, { detail: "lang: Input should be 'c' or 'python'", field: 'lang' });
     await expect(fetchExport({}, 'rust', f.impl)).rejects.toMatchObject({ field: 'lang' });
-    expect(f.calls).toHaveLength(0);
+    expect(f.calls[0].url).toBe('/api/v1/export?lang=rust');
   });
 });

@@ -69,6 +69,7 @@ def test_button_downloads_the_current_scenarios_controller(page: Any, lang: str,
     pg, _ = page
     _set_slider(pg, "controller.outer_pole", 15)
     _set_slider(pg, "plant.tip_mass", 0.06)
+    pg.wait_for_function("window.__flexarm.scenario().plant.tip_mass === 0.06")
     scenario = pg.evaluate("window.__flexarm.scenario()")
     assert scenario["controller"]["outer_pole"] == 15
     pg.select_option('select[name="export_lang"]', lang)
@@ -85,11 +86,9 @@ def test_button_downloads_the_current_scenarios_controller(page: Any, lang: str,
 
 def test_a_refused_export_names_the_field(page: Any) -> None:
     pg, _ = page
-    # a scenario the server refuses (the controls' bounds never produce one: substitute it)
-    pg.evaluate("""() => {
-        window.__realScenario = window.__flexarm.scenario;
-        window.__flexarm.scenario = () => ({plant: {tip_mass: -1}});
-    }""")
+    # the controls' bounds never produce a scenario the server refuses: send one on the way
+    pg.route("**/api/v1/export**", lambda route: route.continue_(
+        post_data=json.dumps({"plant": {"tip_mass": -1}})))
     try:
         pg.click('[data-action="export-controller"]')
         pg.wait_for_function("!document.querySelector('[data-toast]').hidden")
@@ -97,4 +96,4 @@ def test_a_refused_export_names_the_field(page: Any) -> None:
         assert text.startswith("Export failed") and "plant.tip_mass" in text, text
         assert not pg.is_disabled('[data-action="export-controller"]')
     finally:
-        pg.evaluate("() => { window.__flexarm.scenario = window.__realScenario; }")
+        pg.unroute("**/api/v1/export**")
