@@ -43,6 +43,7 @@ test: install frontend lint unit-frontend
 bench: install frontend
 	$(BIN)/python benchmarks/bench_core.py
 	$(BIN)/python benchmarks/bench_api.py
+	$(BIN)/python benchmarks/bench_export.py
 	$(BIN)/python benchmarks/bench_dashboard.py
 	$(BIN)/python benchmarks/load_class.py
 
