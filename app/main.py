@@ -20,6 +20,7 @@ from .jobs import JobManager
 from .limits import BodyLimit
 from .routers import batch, design, frontend, health, scenarios, stream
 from .routers import export as export_router
+from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .settings import Settings
 
@@ -62,7 +63,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     app.state.settings = settings
     errors.install(app)
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
-              batch.router, stream.router):
+              batch.router, stream.router, map_router.router):
         app.include_router(r)
     app.include_router(export_router.router)
     viewer = None

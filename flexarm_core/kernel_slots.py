@@ -87,7 +87,8 @@ T_CANCEL, T_STARTED = range(N_TOKEN)  # flag set by the caller; runs started (ap
 
 # --- closed loop -----------------------------------------------------------------------------
 N_LOOP = 7       # [x (4), outer filter state, inner filter states (2)]
-N_LOOP_MAX = 8   # + the delayed voltage with a one-sample computation delay
+N_LOOP_MAX = 14  # + the delayed voltage with a one-sample computation delay; the modal plant
+#                  of SPEC 8 has 2 (N + 1) <= 10 plant states instead of 4
 
 MAX_EVENTS_PER_SAMPLE = 16  # friction events handled in one sample; bounds the work per step
 DIVERGED_LIMIT = 1e6  # [rad] a state past this is a diverged run: stop and say so

@@ -63,8 +63,10 @@ def test_bad_moves_name_the_field(bad, field):
     assert e.value.field == field
 
 
-def test_empty_and_too_many_moves_are_rejected():
-    with pytest.raises(ScenarioError, match=r"reference\.moves"):
-        Reference.from_dict({"moves": []})
+def test_no_move_holds_still_and_too_many_moves_are_rejected():
+    # SPEC 8: no move at all is allowed (the arm held while loads act)
+    still = Reference.from_dict({"moves": []})
+    assert still.moves == () and still.end_time == 0.0
+    assert np.all(still.evaluate(np.linspace(0, 3, 7)) == 0.0)
     with pytest.raises(ScenarioError, match="at most"):
         Reference.from_dict({"moves": [{"start": i, "duration": 0.5} for i in range(100)]})
