@@ -21,6 +21,7 @@ from .cancel import Tokens, budget_of, run_metrics
 from .jobs import JobManager
 from .limits import BodyLimit, ClientGate, ClientIdentity, ClientSlots
 from .routers import batch, design, frontend, health, scenarios, stream
+from .routers import export as export_router
 from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .security import HostAllowList, SecurityHeaders
@@ -84,6 +85,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
               batch.router, stream.router, map_router.router):
         app.include_router(r)
+    app.include_router(export_router.router)
     viewer = None
     if with_viewer:
         from .viewer import ArmViewer
