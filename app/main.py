@@ -15,7 +15,7 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from flexarm_core import Scenario, __version__, batch_metrics, simulate
 
-from . import errors
+from . import errors, lab
 from .jobs import JobManager
 from .limits import BodyLimit
 from .routers import batch, design, frontend, health, scenarios, stream
@@ -46,6 +46,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         app.state.streams = 0
         app.state.loop = asyncio.get_running_loop()
         app.state.viewer = viewer
+        app.state.lab = lab.open_lab(settings)  # exercises, hand-ins database (migrated)
         if viewer is not None:
             viewer.start()
         try:
@@ -54,6 +55,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
             if app.state.viewer is not None:
                 app.state.viewer.stop()
             app.state.jobs.shutdown()
+            app.state.lab.close()
             app.state.pool.shutdown(wait=True, cancel_futures=True)
 
     app = FastAPI(title="flexarm", version=__version__, description=DESCRIPTION,
@@ -63,6 +65,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
               batch.router, stream.router):
         app.include_router(r)
+    lab.install(app)
     viewer = None
     if with_viewer:
         from .viewer import ArmViewer

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+import os
+from pathlib import Path
+
+from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -33,3 +36,27 @@ class Settings(BaseSettings):
     viser_port: int = Field(0, ge=0, le=65535, description="loopback port of viser (0: any free)")
     cors_origins: list[str] = Field(default_factory=list, description="CORS origins (none by default)")
     simulate_workers: int = Field(8, ge=1, le=64, description="threads running simulations")
+
+    # lab sessions (exercises, hand-ins, the instructor's view: README "Running a graded lab")
+    data_dir: Path = Field(default_factory=lambda: _default_data_dir(),
+                           description="where the default SQLite database lives (a volume in Docker)")
+    database_url: str | None = Field(None, description="SQLAlchemy URL (sqlite:///..., "
+                                     "postgresql://user@host/db); default: SQLite in data_dir")
+    exercises_dir: Path | None = Field(None, description="instructor's exercise TOML files "
+                                       "(added to the built-in set; same id replaces a built-in)")
+    instructor_token: SecretStr | None = Field(None, min_length=8, description="enables /instructor "
+                                               "and the class list (Authorization: Bearer <token>)")
+    submission_rate: int = Field(12, ge=1, description="hand-ins per client per submission_window")
+    submission_window: float = Field(60.0, gt=0, description="rate-limit window of hand-ins [s]")
+    max_submissions: int = Field(100_000, ge=1, description="hand-ins stored at most (all exercises)")
+
+    def db_url(self) -> str:
+        """The database URL: FLEXARM_DATABASE_URL, or an SQLite file in the data directory."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'flexarm.sqlite3').resolve()}"
+
+
+def _default_data_dir() -> Path:
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "flexarm"

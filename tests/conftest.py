@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -16,6 +18,10 @@ from fastapi.testclient import TestClient
 
 from app.main import create_app
 from app.settings import Settings
+
+# the hand-ins database of every test server (and of the servers they start as subprocesses)
+# goes to a temporary directory, never the user's data directory
+os.environ.setdefault("FLEXARM_DATA_DIR", tempfile.mkdtemp(prefix="flexarm-test-data-"))
 
 WITH_VIEWER = True  # every test app carries the 3D viewer, as the real one does
 
