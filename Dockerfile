@@ -61,8 +61,8 @@ ENV PYTHONUNBUFFERED=1 \
 RUN groupadd --system --gid 10001 flexarm \
     && useradd --system --no-log-init --uid 10001 --gid 10001 --create-home --home-dir /home/flexarm \
         --shell /usr/sbin/nologin flexarm \
-    && mkdir -p /var/cache/flexarm/numba \
-    && chown -R 10001:10001 /var/cache/flexarm
+    && mkdir -p /var/cache/flexarm/numba /var/lib/flexarm \
+    && chown -R 10001:10001 /var/cache/flexarm /var/lib/flexarm
 
 # only the wheel (and its dependencies from the index) go into this stage: no source tree
 RUN --mount=type=bind,from=wheel,source=/dist,target=/wheels \
@@ -76,6 +76,10 @@ RUN python -c "import flexarm_core as f; f.simulate(); f.batch_metrics([f.Scenar
 f.sampled_poles_fast(f.Scenario())" \
     && test -n "$(find /var/cache/flexarm/numba -name '*.nbi' -print -quit)"
 
+# lab sessions: the hand-ins' SQLite database lives here (FLEXARM_DATA_DIR); keep it on a
+# volume so a new container keeps the class's work (or set FLEXARM_DATABASE_URL=postgresql://...)
+ENV FLEXARM_DATA_DIR=/var/lib/flexarm
+VOLUME ["/var/lib/flexarm"]
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \
     CMD ["python", "-c", "import sys, urllib.request; \
