@@ -9,6 +9,10 @@ export default defineConfig({
     assetsDir: 'assets',
     sourcemap: false,
     chunkSizeWarningLimit: 300,
+    // two pages: the dashboard and the instructor's class view (/instructor)
+    rollupOptions: {
+      input: { main: 'index.html', instructor: 'instructor.html' },
+    },
   },
   server: {
     // `npm run dev` against a running `flexarm serve --port 8000`

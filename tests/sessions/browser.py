@@ -1,0 +1,89 @@
+"""Fixtures of the lab's browser tests: a lab server (token set, its own database) on a
+loopback port and Debian's chromium, as tests/dashboard does. Under CI=true a missing browser
+or an unbuilt frontend fails."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from app.settings import Settings
+from tests.conftest import LiveServer
+from tests.dashboard.server import ROOT, chromium_path, in_ci, launch_chromium
+
+TOKEN = "instructor-secret-browser"
+INSTRUCTOR_HTML = ROOT / "app" / "static" / "instructor.html"
+
+
+def unavailable(reason: str) -> None:
+    if in_ci():
+        pytest.fail(f"{reason} (CI=true: browser tests must run)", pytrace=False)
+    pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def lab_server(tmp_path_factory: Any) -> Iterator[LiveServer]:
+    if not INSTRUCTOR_HTML.exists():
+        unavailable("the frontend is not built (cd frontend && npm run build)")
+    db = tmp_path_factory.mktemp("labdb") / "lab.sqlite3"
+    srv = LiveServer(Settings(database_url=f"sqlite:///{db}", instructor_token=TOKEN,
+                              submission_rate=1000)).start()
+    try:
+        yield srv
+    finally:
+        srv.stop()
+
+
+@pytest.fixture(scope="module")
+def chromium() -> Iterator[Any]:
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        unavailable("the playwright package is not installed")
+    if chromium_path() is None:
+        unavailable("chromium is not installed (apt-get install chromium)")
+    with sync_playwright() as p:
+        b = launch_chromium(p)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+@pytest.fixture
+def page_factory(chromium: Any, lab_server: LiveServer) -> Iterator[Any]:
+    contexts: list[Any] = []
+    errors: list[str] = []
+
+    def make(viewport: dict[str, int] | None = None, stub_viewer: bool = True) -> Any:
+        ctx = chromium.new_context(viewport=viewport or {"width": 1500, "height": 1000},
+                                   accept_downloads=True)
+        ctx.set_default_timeout(30_000)
+        if stub_viewer:  # WebGL under swiftshader costs a core; these tests are about the lab
+            ctx.route("**/viser/**", lambda route: route.fulfill(
+                status=200, content_type="text/html", body="<!doctype html><title>3D stub</title>"))
+        contexts.append(ctx)
+        page = ctx.new_page()
+        page.on("pageerror", lambda e: errors.append(f"pageerror: {e}"))
+        page.on("console", lambda m: errors.append(f"console: {m.text}") if m.type == "error" else None)
+        page.errors = errors
+        return page
+
+    yield make
+    for ctx in contexts:
+        ctx.close()
+
+
+def shot(page: Any, name: str) -> Path:
+    out = ROOT / "artifacts" / "screenshots"
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{name}.png"
+    page.screenshot(path=str(path), full_page=True)
+    return path
+
+
+__all__ = ["TOKEN", "chromium", "lab_server", "os", "page_factory", "shot", "unavailable"]
