@@ -162,6 +162,7 @@ export function syncControls(skipRange = null, skipNum = null) {
   if (sel.value !== state.preset && ctx.presets.some((p) => p.name === state.preset)) sel.value = state.preset;
   const p = ctx.presets.find((x) => x.name === state.preset);
   $('[data-preset-desc]').textContent = p ? p.description : '';
+  for (const hook of ctx.syncHooks) hook();
 }
 
 export function fillPresets() {

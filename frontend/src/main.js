@@ -25,6 +25,10 @@ import { mountViewer, viewer } from './viewerpanel.js';
 import { onConn, showError, toast } from './status.js';
 import { onFrame, scheduleRun } from './runcontrol.js';
 import { uniqueTabId } from './tabid.js';
+import { initExercises } from './exercise.js';
+import { initDesigns } from './exercisedesigns.js';
+import { initReport } from './exercisereport.js';
+import { installProjector, scalePlotLines } from './projector.js';
 
 async function boot() {
   buildControls();
@@ -44,6 +48,9 @@ async function boot() {
   fillPresets();
   applyFieldBounds(fieldResp?.fields);
   restoreFromUrl();
+  await initExercises(); // lab sessions: exercise panel (?exercise=id), saved designs, print, projector
+  initDesigns();
+  installLabActions();
 
   mountViewer($('#viewer'), ctx.tabId);
   ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConn });
@@ -81,6 +88,21 @@ async function boot() {
   });
   scheduleRun();
 }
+function installLabActions() {
+  const actions = $('.actions');
+  const proj = document.createElement('button');
+  proj.type = 'button';
+  proj.dataset.action = 'projector';
+  proj.textContent = 'Projector';
+  actions.prepend(initReport(), proj);
+  installProjector(proj, {
+    onChange: (on) => {
+      scalePlotLines(ctx.plots.plots.map((p) => p.u), on);
+      ctx.plots.resize();
+    },
+  });
+}
+
 boot().catch((e) => {
   showError(`The dashboard failed to start: ${e.message}`);
 });

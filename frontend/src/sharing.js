@@ -11,7 +11,8 @@ import { decodeState, encodeState, presetFromQuery } from './urlstate.js';
 let urlTimer = null;
 
 export function shareQuery() {
-  return encodeState({ preset: state.preset, values: state.values, lockMass: state.lockMass }, state.base);
+  const q = encodeState({ preset: state.preset, values: state.values, lockMass: state.lockMass }, state.base);
+  return state.exercise ? `exercise=${encodeURIComponent(state.exercise)}${q ? `&${q}` : ''}` : q;
 }
 
 export function shareUrl() {

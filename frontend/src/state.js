@@ -9,6 +9,7 @@ export const state = {
   values: valuesFromScenario(DEFAULT_SCENARIO, ALL_PATHS),
   lockMass: false,
   realtime: false,
+  exercise: null, // id of the exercise being worked on (exercise.js), null in free play
 };
 
 export const run = {
@@ -35,6 +36,7 @@ export const ctx = {
   plots: null, // TimePlots
   analysis: null, // AnalysisView
   connState: 'connecting',
+  syncHooks: [], // run after every syncControls (exercise.js re-applies its locks)
 };
 
 export function scenario() {
