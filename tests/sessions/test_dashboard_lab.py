@@ -120,7 +120,8 @@ def test_a_locked_field_changed_by_hand_is_refused_naming_it(page_factory: Any, 
 
 
 def font_px(page: Any, selector: str) -> float:
-    return float(page.evaluate(f"parseFloat(getComputedStyle(document.querySelector({json.dumps(selector)})).fontSize)"))
+    js = f"parseFloat(getComputedStyle(document.querySelector({json.dumps(selector)})).fontSize)"
+    return float(page.evaluate(js))
 
 
 def test_projector_mode_enlarges_the_type(page_factory: Any, lab_server: Any) -> None:  # noqa: F811
