@@ -17,6 +17,7 @@ import { ctx, run, scenario, state } from './state.js';
 import { scheduleUrlUpdate } from './sharing.js';
 import { toast } from './status.js';
 import { decodeState } from './urlstate.js';
+import { noteLab } from './testhooks.js';
 
 const CHOICE_CONTROLS = { 'controller.discretization': 'select', 'controller.anti_windup': 'checkbox' };
 const LOCK_REASON = 'fixed by the exercise';
@@ -141,7 +142,7 @@ function renderExercise() {
   if (!ex) {
     lab.checks = [];
     applyLocks();
-    window.__lab = { exercise: null, checks: [] };
+    noteLab({ exercise: null, checks: [], allPassed: false, submitted: null });
     return;
   }
   $('[data-ex-goal]').textContent = ex.goal;
@@ -182,7 +183,7 @@ export function renderChecks(metrics) {
   );
   const all = lab.checks.length > 0 && lab.checks.every((c) => c.passed === true);
   ul.dataset.allPassed = String(all);
-  window.__lab = { exercise: ex.id, checks: lab.checks, allPassed: all };
+  noteLab({ exercise: ex.id, checks: lab.checks, allPassed: all });
 }
 
 function onRunUpdate(e) {
@@ -233,7 +234,7 @@ async function submit() {
     ]);
     $('[data-ex-result]').dataset.submissionId = String(res.id);
     $('[data-ex-result]').dataset.passed = String(res.passed);
-    window.__lab = { ...(window.__lab ?? {}), submitted: res };
+    noteLab({ submitted: res });
     loadMine();
   } catch (e) {
     const field = e.field ? ` (${e.field})` : '';

@@ -95,9 +95,10 @@ export function initDesigns() {
   $('[name="design_name"]').addEventListener('keydown', (e) => {
     if (e.key === 'Enter') save();
   });
-  $('[name="import_json"]').addEventListener('change', (e) => {
-    importFile(e.target.files?.[0]);
-    e.target.value = '';
+  const file = /** @type {HTMLInputElement} */ ($('[name="import_json"]'));
+  file.addEventListener('change', () => {
+    importFile(file.files?.[0]);
+    file.value = '';
   });
   renderList();
   return { run };

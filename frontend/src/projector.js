@@ -19,9 +19,11 @@ export function projectorWanted(search, storage) {
 
 /**
  * Wire a toggle button; `onChange(on)` redraws what the CSS cannot reach (canvas plots).
- * Returns {set(on), get()}.
+ * @param {HTMLElement | null} button
+ * @param {{onChange?: (on: boolean) => void, storage?: Storage}} [opts]
+ * @returns {{set: (on: boolean) => void, get: () => boolean}}
  */
-export function installProjector(button, { onChange = () => {}, storage = window.localStorage } = {}) {
+export function installProjector(button, { onChange = (_on) => {}, storage = window.localStorage } = {}) {
   let on = false;
   const set = (v) => {
     on = !!v;

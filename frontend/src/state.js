@@ -6,7 +6,7 @@ import { DEFAULT_SCENARIO, buildScenario, clone, valuesFromScenario } from './sc
 /**
  * What the controls say: the preset, its scenario (`base`), the controls' values by field path.
  * @typedef {{preset: string, base: Record<string, any>, values: Record<string, any>,
- *   lockMass: boolean, realtime: boolean}} DashState
+ *   lockMass: boolean, realtime: boolean, exercise: string | null}} DashState
  */
 
 /** @type {DashState} */
@@ -63,6 +63,7 @@ export const run = {
  * @property {import('./plots.js').TimePlots | null} plots
  * @property {import('./analysis.js').AnalysisView | null} analysis
  * @property {'connecting' | 'open' | 'closed'} connState
+ * @property {(() => void)[]} syncHooks run at the end of every syncControls (exercise locks)
  */
 
 /** @type {Ctx} */

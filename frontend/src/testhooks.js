@@ -21,6 +21,11 @@ export function noteUpdate(update) {
   window.dispatchEvent(new CustomEvent('flexarm:update', { detail: update }));
 }
 
+/** window.__lab: the exercise, its live checks, the last hand-in's answer (exercise.js). */
+export function noteLab(update) {
+  window.__lab = { ...(window.__lab ?? { exercise: null, checks: [] }), ...update };
+}
+
 export function noteTabId(id) {
   window.__tabId = id;
 }

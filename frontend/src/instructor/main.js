@@ -30,7 +30,12 @@ function readToken() {
 
 class AuthError extends Error {}
 
-async function call(path, { method = 'GET', body, raw = false } = {}) {
+/**
+ * The API with the instructor's token; AuthError on 401/403.
+ * @param {string} path
+ * @param {{method?: string, body?: any, raw?: boolean}} [opts]
+ */
+async function call(path, { method = 'GET', body = undefined, raw = false } = {}) {
   const init = { method, headers: { Authorization: `Bearer ${state.token}` } };
   if (body !== undefined) {
     init.headers['Content-Type'] = 'application/json';
@@ -300,7 +305,6 @@ async function boot() {
     showLogin();
   });
   window.addEventListener('resize', () => plane.draw());
-  window.__instructor = { state, poll };
   const token = readToken();
   if (token) await signIn(token);
   else showLogin();
