@@ -15,7 +15,7 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from flexarm_core import Scenario, __version__, batch_metrics, simulate
 
-from . import docs, errors
+from . import docs, errors, lab
 from .answers import AnswerBudget
 from .cancel import Tokens, budget_of, run_metrics
 from .jobs import JobManager
@@ -61,6 +61,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         app.state.streams = 0
         app.state.loop = asyncio.get_running_loop()
         app.state.viewer = viewer
+        app.state.lab = lab.open_lab(settings)  # exercises, hand-ins database (migrated)
         if viewer is not None:
             viewer.start()
         try:
@@ -74,6 +75,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
             app.state.tokens.set_all()
             app.state.jobs.shutdown(timeout=2.0)
             app.state.pool.shutdown(wait=False, cancel_futures=True)
+            app.state.lab.close()
 
     app = FastAPI(title="flexarm", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan, docs_url=None, redoc_url=None,
@@ -86,6 +88,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
               batch.router, stream.router, map_router.router):
         app.include_router(r)
     app.include_router(export_router.router)
+    lab.install(app)
     viewer = None
     if with_viewer:
         from .viewer import ArmViewer

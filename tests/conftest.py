@@ -3,6 +3,8 @@ The helpers behind them live in tests/support (shared with the benchmarks)."""
 
 from __future__ import annotations
 
+import os
+import tempfile
 from collections.abc import Iterator
 
 import pytest
@@ -11,6 +13,11 @@ from fastapi.testclient import TestClient
 from app.main import create_app
 from app.settings import Settings
 from tests.support.servers import WITH_VIEWER, LiveServer, live_server
+
+# the hand-ins database of every test server (and of the servers they start as subprocesses)
+# goes to a temporary directory, never the user's data directory
+os.environ.setdefault("FLEXARM_DATA_DIR", tempfile.mkdtemp(prefix="flexarm-test-data-"))
+
 
 
 @pytest.fixture(scope="session")
