@@ -21,6 +21,7 @@ from .limits import BodyLimit
 from .routers import batch, design, frontend, health, scenarios, stream
 from .routers import simulate as simulate_router
 from .settings import Settings
+from .workers import SimPool
 
 log = logging.getLogger("flexarm")
 
@@ -41,6 +42,9 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         simulate(Scenario())
         batch_metrics([Scenario()])
         app.state.pool = ThreadPoolExecutor(settings.simulate_workers, thread_name_prefix="flexarm-sim")
+        # streams' and /simulate's CPU work on every core (app/workers.py), warm before serving
+        app.state.procs = SimPool(settings)
+        await asyncio.to_thread(app.state.procs.start)
         app.state.jobs = JobManager(settings.max_running_jobs, settings.max_stored_jobs,
                                     settings.job_ttl)
         app.state.streams = 0
@@ -55,6 +59,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
                 app.state.viewer.stop()
             app.state.jobs.shutdown()
             app.state.pool.shutdown(wait=True, cancel_futures=True)
+            app.state.procs.shutdown()
 
     app = FastAPI(title="flexarm", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan)

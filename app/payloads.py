@@ -19,6 +19,8 @@ from flexarm_core import (
     simulate,
 )
 
+from .frames import run_frames
+
 _JSON_OPTS = orjson.OPT_SERIALIZE_NUMPY
 
 
@@ -85,17 +87,22 @@ def _num(v: float) -> str:
     return repr(float(v)) if np.isfinite(v) else ""
 
 
-def encode_stream(sc: Scenario, run_id: str, chunk: int) -> tuple[SimulationResult, list[bytes]]:
-    """Simulate and pre-encode every frame of a stream (runs in a worker thread, so the event
-    loop only sends bytes)."""
+def encode_stream(sc: Scenario, run_id: str | int, chunk: int,
+                  fmt: str = "json") -> tuple[SimulationResult, list[bytes]]:
+    """Simulate and pre-encode every frame of a stream (runs in a worker process, so the event
+    loop only sends bytes). ``fmt``: ``json`` chunks (text frames) or ``binary`` chunks (one
+    app.frames binary frame each); started and done are JSON text in both."""
     r = simulate(sc)
-    frames = [dumps({"type": "started", "id": run_id, "n": int(r.signals.shape[1]),
-                     "dt": sc.sample_time, "design": design_payload(sc)})]
-    n = r.signals.shape[1]
-    for off in range(0, n, chunk):
-        part: dict[str, Any] = {"type": "chunk", "id": run_id, "offset": off}
-        for i, name in enumerate(SIGNALS):
-            part[name] = r.signals[i, off : off + chunk]
-        frames.append(dumps(part))
+    n = int(r.signals.shape[1])
+    frames = [dumps({"type": "started", "id": run_id, "n": n, "dt": sc.sample_time,
+                     "format": fmt, "signals": list(SIGNALS), "design": design_payload(sc)})]
+    if fmt == "binary":
+        frames.extend(run_frames(run_id, SIGNALS, r.signals, chunk))
+    else:
+        for off in range(0, n, chunk):
+            part: dict[str, Any] = {"type": "chunk", "id": run_id, "offset": off}
+            for i, name in enumerate(SIGNALS):
+                part[name] = r.signals[i, off : off + chunk]
+            frames.append(dumps(part))
     frames.append(dumps({"type": "done", "id": run_id, "metrics": r.metrics}))
     return r, frames

@@ -33,3 +33,10 @@ class Settings(BaseSettings):
     viser_port: int = Field(0, ge=0, le=65535, description="loopback port of viser (0: any free)")
     cors_origins: list[str] = Field(default_factory=list, description="CORS origins (none by default)")
     simulate_workers: int = Field(8, ge=1, le=64, description="threads running simulations")
+    sim_processes: int = Field(0, ge=0, le=256,
+                               description="worker processes for streams and REST (0: one per core)")
+    dask_scheduler: str | None = Field(
+        None, pattern=r"^(tcp|tls)://[^\s/]+:[0-9]{1,5}$",
+        description="run batch jobs on this Dask distributed scheduler (tcp://host:port); "
+                    "unset: in the server process")
+    dask_chunk: int = Field(2048, ge=1, le=1_000_000, description="runs per Dask task of a batch job")

@@ -7,11 +7,9 @@ from typing import Literal
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
-from flexarm_core import simulate as run
-
-from ..payloads import dumps, result_csv, result_payload
 from ..schemas import ScenarioModel
-from .common import off_loop, scenario_from, settings_of
+from ..workers import simulate_csv, simulate_json
+from .common import scenario_from, settings_of
 
 router = APIRouter(prefix="/api/v1", tags=["simulate"])
 
@@ -26,8 +24,9 @@ async def simulate(
     sc = scenario_from(scenario, settings_of(request))
     want_csv = format == "csv" or (format is None and "text/csv" in request.headers.get("accept", ""))
     if want_csv:
-        text: str = await off_loop(request, lambda: result_csv(run(sc)))
+        # simulation and encoding in a worker process: every core, never the event loop
+        text: str = await request.app.state.procs.run(simulate_csv, sc)
         return Response(text, media_type="text/csv",
                         headers={"content-disposition": 'attachment; filename="run.csv"'})
-    body: bytes = await off_loop(request, lambda: dumps(result_payload(run(sc))))
+    body: bytes = await request.app.state.procs.run(simulate_json, sc)
     return Response(body, media_type="application/json")

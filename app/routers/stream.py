@@ -8,22 +8,18 @@ import contextlib
 import logging
 import re
 import uuid
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import numpy as np
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
-from pydantic import ValidationError
 
-from flexarm_core import ScenarioError
-
-from ..errors import validation_payload
 from ..limits import json_depth_exceeds
 from ..origin import origin_allowed
-from ..payloads import dumps, encode_stream
-from ..schemas import ScenarioModel, to_scenario
+from ..payloads import dumps
 from ..settings import Settings
-from .common import check_limits
+from ..workers import StreamError, StreamRun, stream_task
 
 router = APIRouter(tags=["stream"])
 log = logging.getLogger("flexarm.stream")
@@ -46,7 +42,7 @@ class Stream:
         self.receiver: asyncio.Task[Any] | None = None  # the connection's receive loop
         self.dropped = False
 
-    async def send(self, data: bytes) -> None:
+    async def send(self, data: bytes, binary: bool = False) -> None:
         if self.closed:
             return
         async with self.send_lock:
@@ -55,7 +51,10 @@ class Stream:
                 # that runs one loop iteration later, for each of a run's ~18 frames; under a
                 # class of 30 that doubled request-to-done (p95 190 -> 90 ms, load_class.py)
                 async with asyncio.timeout(self.settings.ws_send_timeout):
-                    await self.ws.send_text(data.decode())
+                    if binary:
+                        await self.ws.send_bytes(data)
+                    else:
+                        await self.ws.send_text(data.decode())
             except (TimeoutError, RuntimeError, WebSocketDisconnect, OSError):
                 # a client that does not read (or is gone) is dropped, not buffered for
                 self.closed = True
@@ -84,6 +83,8 @@ class Stream:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await self.task
         self.task = None
+        if self.inflight is not None:
+            self.inflight.cancel()  # still queued for a worker: it never runs
 
     async def handle(self, text: str) -> None:
         if len(text) > self.settings.ws_max_message:
@@ -111,8 +112,12 @@ class Stream:
             if pace not in ("fast", "realtime"):
                 await self.error(run_id, f"pace: must be 'fast' or 'realtime', got {pace!r}", "pace")
                 return
+            fmt = msg.get("format", "json")
+            if fmt not in ("json", "binary"):
+                await self.error(run_id, f"format: must be 'json' or 'binary', got {fmt!r}", "format")
+                return
             self.last_id = run_id
-            self.task = asyncio.create_task(self.run(run_id, msg.get("scenario"), pace))
+            self.task = asyncio.create_task(self.run(run_id, msg.get("scenario"), pace, fmt))
         elif kind == "cancel":
             await self.cancel()
             await self.send(dumps({"type": "cancelled", "id": self.last_id}))
@@ -128,61 +133,61 @@ class Stream:
         else:
             await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
 
-    def play(self, viewer: Any, result: Any, sc: Any) -> None:
-        """The run on this tab's 3D arm. A diverged run ends in NaN (the simulator stops past
-        1e6 rad) and the viewer refuses non-finite samples: play the finite part. The 3D view is
-        a side show: whatever it refuses, the run's frames and its done still go out."""
-        series = (result.t, result.theta_m, result.theta_t, result.theta_t_ref)
+    def play(self, viewer: Any, run: StreamRun) -> None:
+        """The run on this tab's 3D arm (the viewer is in this process; the worker sent the
+        series). A diverged run ends in NaN (the simulator stops past 1e6 rad) and the viewer
+        refuses non-finite samples: play the finite part. The 3D view is a side show: whatever
+        it refuses, the run's frames and its done still go out."""
+        series = (run.t, run.theta_m, run.theta_t, run.theta_t_ref)
         finite = np.logical_and.reduce([np.isfinite(a) for a in series])
         n = len(finite) if finite.all() else int(np.argmin(finite))
         if n == 0:
             return
         try:
-            viewer.play(self.tab, *(a[:n] for a in series), tip_mass=sc.plant.tip_mass,
-                        length=sc.plant.length)
+            viewer.play(self.tab, *(a[:n] for a in series), tip_mass=run.tip_mass, length=run.length)
         except ValueError as e:
             log.warning("3D view: run not played: %s", e)
 
-    async def run(self, run_id: Any, scenario: Any, pace: str) -> None:
+    async def run(self, run_id: Any, scenario: Any, pace: str, fmt: str = "json") -> None:
         try:
-            try:
-                model = ScenarioModel.model_validate(scenario if scenario is not None else {})
-                sc = check_limits(to_scenario(model), self.settings)
-            except ValidationError as e:
-                p = validation_payload(list(e.errors()))
-                fld = "scenario" if p["field"] == "body" else f"scenario.{p['field']}"
-                msg = p["errors"][0]["message"] if p["errors"] else "invalid"
-                await self.error(run_id, f"{fld}: {msg}", fld)
-                return
-            except ScenarioError as e:
-                await self.error(run_id, f"scenario.{e.field}: {e.message}", f"scenario.{e.field}")
-                return
-            # a cancelled run's simulation keeps its worker thread until it returns: wait for
-            # it, so one socket never holds more than one thread of the shared pool
+            # a cancelled run's simulation keeps its worker until it returns (a queued one was
+            # withdrawn by cancel()): wait for it, so one socket never holds more than one
+            # worker of the shared pool
             if self.inflight is not None and not self.inflight.done():
                 with contextlib.suppress(Exception):
                     await asyncio.wrap_future(self.inflight)
-            self.inflight = self.ws.app.state.pool.submit(encode_stream, sc, run_id,
-                                                          self.settings.stream_chunk)
-            result, frames = await asyncio.wrap_future(self.inflight)
+            # validation, simulation and encoding all happen in a worker process (app/workers.py)
+            for attempt in (1, 2):
+                self.inflight = self.ws.app.state.procs.submit(stream_task, scenario, run_id,
+                                                               self.settings.stream_chunk, fmt)
+                try:
+                    out = await asyncio.wrap_future(self.inflight)
+                    break
+                except BrokenProcessPool:  # a worker died under it: once more on the new pool
+                    if attempt == 2:
+                        raise
+            if isinstance(out, StreamError):
+                await self.error(run_id, out.detail, out.field)
+                return
+            frames = out.frames
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
             viewer = getattr(self.ws.app.state, "viewer", None)
             if viewer is not None:
-                self.play(viewer, result, sc)
+                self.play(viewer, out)
             t0 = loop.time()
             chunk = self.settings.stream_chunk
-            n = result.signals.shape[1]
+            n = len(out.t)
             for i, frame in enumerate(frames[1:-1]):
                 if pace == "realtime":
                     # send a chunk once the wall clock has reached its last sample
                     last = min((i + 1) * chunk, n) - 1
-                    delay = t0 + float(result.t[last]) - loop.time()
+                    delay = t0 + float(out.t[last]) - loop.time()
                     if delay > 0:
                         await asyncio.sleep(delay)
                 else:
                     await asyncio.sleep(0)  # let a newer run or a cancel in
-                await self.send(frame)
+                await self.send(frame, out.binary)
                 if self.closed:
                     return
             await self.send(frames[-1])

@@ -1,5 +1,9 @@
 // The run stream (WS /api/v1/stream?tab=...): reconnects, sends the latest run when (re)opened,
-// and lets the page ignore frames of runs it no longer wants (latest wins).
+// and lets the page ignore frames of runs it no longer wants (latest wins). Runs are asked with
+// "format": "binary": chunks arrive as binary frames (src/binframe.js), ~45 % fewer bytes than
+// JSON and no number parsing; started/done/error stay JSON text.
+
+import { decodeChunk } from './binframe.js';
 
 const RUN_FRAMES = new Set(['started', 'chunk', 'done', 'error']);
 
@@ -17,8 +21,9 @@ export function streamUrl(loc, tabId) {
 }
 
 export class Stream {
-  constructor(url, { onMessage, onStatus } = {}) {
+  constructor(url, { onMessage, onStatus, format = 'binary' } = {}) {
     this.url = url;
+    this.format = format;
     this.onMessage = onMessage ?? (() => {});
     this.onStatus = onStatus ?? (() => {});
     this.ws = null;
@@ -38,6 +43,7 @@ export class Stream {
     this.onStatus('connecting');
     const ws = new WebSocket(this.url);
     this.ws = ws;
+    ws.binaryType = 'arraybuffer';
     ws.onopen = () => {
       this._delay = 250;
       this.onStatus('open');
@@ -50,7 +56,7 @@ export class Stream {
     ws.onmessage = (ev) => {
       let msg;
       try {
-        msg = JSON.parse(ev.data);
+        msg = typeof ev.data === 'string' ? JSON.parse(ev.data) : decodeChunk(ev.data);
       } catch {
         return;
       }
@@ -71,6 +77,7 @@ export class Stream {
 
   /** Ask for a run (latest wins: a run asked while offline replaces the pending one). */
   run(msg) {
+    if (msg && msg.format === undefined && this.format) msg = { ...msg, format: this.format };
     this.lastRun = msg;
     if (this.open) this.ws.send(JSON.stringify(msg));
     else this.pendingRun = msg;

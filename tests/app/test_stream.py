@@ -133,6 +133,7 @@ def test_cancel_stops_a_run(server):
         ),
         ('{"type": "run", "id": "x", "scenario": 7}', "scenario"),
         ('{"type": "run", "id": "x", "pace": "warp"}', "pace"),
+        ('{"type": "run", "id": "x", "format": "msgpack"}', "format"),
         ('{"type": "run", "id": {"a": 1}}', "id"),
         ("[" * 5000 + "]" * 5000, "frame"),
     ],
@@ -218,3 +219,76 @@ def test_cross_site_pages_cannot_open_streams(server):
 
     assert run(go("http://evil.example")) == "refused"
     assert run(go(server.url)) == "done"  # the dashboard's own origin
+
+
+def test_binary_stream_equals_json_stream_and_simulate(server):
+    """format=binary: chunks are binary frames (app/frames.py) carrying exactly the JSON
+    stream's and /simulate's numbers; started, done and error stay JSON text."""
+    from app.frames import decode_chunk
+
+    scenario = {"plant": {"tip_mass": 0.0713, "coulomb_friction": 0.0291},
+                "controller": {"outer_pole": 13.37}, "sensors": {"torque_noise": 0.0015, "seed": 3}}
+
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream?tab=bin1") as ws:
+            await ws.send(json.dumps({"type": "run", "id": "b", "scenario": scenario, "format": "binary"}))
+            raw = []
+            async with asyncio.timeout(30):
+                while True:
+                    m = await ws.recv()
+                    raw.append(m)
+                    if isinstance(m, str) and json.loads(m)["type"] in ("done", "error"):
+                        break
+            await ws.send(json.dumps({"type": "run", "id": "j", "scenario": scenario}))
+            return raw, await collect(ws, "j")
+
+    raw, jframes = run(go())
+    assert isinstance(raw[0], str) and json.loads(raw[0])["type"] == "started"
+    assert json.loads(raw[0])["format"] == "binary" and json.loads(raw[0])["n"] == 1501
+    chunks = [decode_chunk(m) for m in raw[1:-1]]
+    assert all(isinstance(m, bytes) for m in raw[1:-1]) and len(chunks) == 16
+    assert [c.offset for c in chunks] == list(range(0, 1501, 100)) and all(c.id == "b" for c in chunks)
+    streamed = {k: np.concatenate([c.signals[k] for c in chunks]) for k in SIGNALS}
+    as_json, _ = assemble(jframes, "j")
+    ref = httpx.post(f"{server.url}/api/v1/simulate", json=scenario, timeout=30).json()
+    for name in SIGNALS:
+        np.testing.assert_array_equal(streamed[name], as_json[name])
+        np.testing.assert_array_equal(streamed[name], np.array(ref[name]))
+    assert json.loads(raw[-1])["metrics"] == jframes[-1]["metrics"] == ref["metrics"]
+    # the JSON run's chunk frames were text
+    assert sum(len(m) for m in raw[1:-1]) < 0.6 * sum(len(json.dumps(f)) for f in jframes[1:-1])
+
+
+def test_runs_are_computed_in_worker_processes_on_every_core(server):
+    import os
+
+    from app.workers import processes_for
+
+    procs = server.app.state.procs
+    pids = procs.pids()
+    assert len(pids) == processes_for(server.app.state.settings) == len(os.sched_getaffinity(0))
+    assert os.getpid() not in pids  # not the server's (event loop's) process
+
+
+def test_a_killed_worker_is_replaced_and_streams_go_on(server):
+    """A worker dying (out of memory, killed) costs at most the runs it held: the pool is
+    rebuilt and later runs complete."""
+    import os
+    import signal
+
+    procs = server.app.state.procs
+    victim = procs.pids()[0]
+    os.kill(victim, signal.SIGKILL)
+
+    async def go(i):
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
+            await ws.send(json.dumps({"type": "run", "id": f"k{i}", "scenario": {"duration": 0.5}}))
+            return (await collect(ws, f"k{i}"))[-1]
+
+    frames = [run(go(i)) for i in range(3)]  # the first meets the broken pool: it is retried
+    assert [f["type"] for f in frames] == ["done"] * 3
+    assert procs.restarts >= 1 and victim not in procs.pids()
+    deadline = time.monotonic() + 120  # the replacement pool spawns all its workers
+    while len(procs.pids()) < procs.processes and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(procs.pids()) == procs.processes

@@ -1,0 +1,203 @@
+"""A pool of worker processes, one per core, for the CPU work of streams and REST.
+
+Threads cannot share the cores here: validating a scenario (pydantic), designing the
+controller (python-control) and encoding ~200 KB of JSON per run hold the GIL, so a thread pool
+ran every stream on one core while the other idled (issue 13). Processes do not share a GIL.
+Each worker warms the numba kernels when it starts (loaded from numba's on-disk cache), so the
+first run of a class pays nothing. The viewer lives in the parent (viser's server is there):
+a stream task sends back, besides the encoded frames, the four series each tab's 3D arm plays.
+
+Workers are started with ``spawn``: forking the server would copy uvicorn's and viser's
+threads' locks in whatever state they are. A worker that dies (killed, out of memory) breaks a
+ProcessPoolExecutor for good; `SimPool` then builds a new one and the affected call fails with
+a clear error instead of every later one.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing
+import os
+import threading
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+from pydantic import ValidationError
+
+from flexarm_core import Scenario, ScenarioError, batch_metrics, simulate
+
+from .errors import validation_payload
+from .payloads import dumps, encode_stream, result_csv, result_payload
+from .schemas import ScenarioModel, to_scenario
+from .settings import Settings
+
+__all__ = ["SimPool", "StreamError", "StreamRun", "parse_scenario", "stream_task"]
+
+T = TypeVar("T")
+_settings: Settings | None = None  # this worker's copy of the server's limits
+
+
+@dataclass(frozen=True)
+class StreamRun:
+    """A simulated, encoded run, as a worker hands it back.
+
+    Attributes
+    ----------
+    frames : list of bytes
+        ``started`` (JSON), the chunks (JSON text or app.frames binary), ``done`` (JSON).
+    binary : bool
+        Whether the chunk frames are binary websocket messages.
+    t, theta_m, theta_t, theta_t_ref : ndarray
+        Sample times [s], hub, tip and tip-reference angles [rad], for the tab's 3D arm and the
+        realtime pace.
+    tip_mass, length : float
+        Payload [kg] and beam length [m] the 3D arm is drawn with.
+    """
+
+    frames: list[bytes]
+    binary: bool
+    t: np.ndarray
+    theta_m: np.ndarray
+    theta_t: np.ndarray
+    theta_t_ref: np.ndarray
+    tip_mass: float
+    length: float
+
+
+@dataclass(frozen=True)
+class StreamError:
+    """A run refused before simulating: ``detail`` names ``field`` (a path like scenario.plant.tip_mass)."""
+
+    detail: str
+    field: str
+
+
+def parse_scenario(raw: Any, settings: Settings) -> Scenario | StreamError:
+    """A stream's ``scenario`` member -> a Scenario within the server's limits, or the error."""
+    from .routers.common import check_limits  # the REST routes' own limits, one source
+
+    try:
+        model = ScenarioModel.model_validate(raw if raw is not None else {})
+        return check_limits(to_scenario(model), settings)
+    except ValidationError as e:
+        p = validation_payload(list(e.errors()))
+        fld = "scenario" if p["field"] == "body" else f"scenario.{p['field']}"
+        msg = p["errors"][0]["message"] if p["errors"] else "invalid"
+        return StreamError(f"{fld}: {msg}", fld)
+    except ScenarioError as e:
+        return StreamError(f"scenario.{e.field}: {e.message}", f"scenario.{e.field}")
+
+
+def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str) -> StreamRun | StreamError:
+    """Validate, simulate and encode one stream run (in a worker)."""
+    assert _settings is not None, "stream_task runs in a SimPool worker"
+    sc = parse_scenario(raw, _settings)
+    if isinstance(sc, StreamError):
+        return sc
+    r, frames = encode_stream(sc, run_id, chunk, fmt)
+    return StreamRun(frames, fmt == "binary", r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
+                     r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length)
+
+
+def simulate_json(sc: Scenario) -> bytes:
+    """POST /simulate's JSON body."""
+    return dumps(result_payload(simulate(sc)))
+
+
+def simulate_csv(sc: Scenario) -> str:
+    """POST /simulate's CSV body."""
+    return result_csv(simulate(sc))
+
+
+def metrics_chunk(scenarios: list[Scenario]) -> list[dict[str, Any]]:
+    """A batch job's chunk: metrics only."""
+    return batch_metrics(scenarios)
+
+
+def _init(settings: Settings) -> None:
+    global _settings
+    _settings = settings
+    # warm the compiled kernels and the design path: the first run of a class pays nothing
+    simulate(Scenario())
+    batch_metrics([Scenario()])
+    encode_stream(Scenario(), "warm", settings.stream_chunk, "binary")
+
+
+def _pid() -> int:
+    return os.getpid()
+
+
+def processes_for(settings: Settings) -> int:
+    """Worker count: the setting, or every core this process may run on."""
+    if settings.sim_processes > 0:
+        return settings.sim_processes
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class SimPool:
+    """The server's worker processes. `submit` never raises BrokenProcessPool twice in a row:
+    a broken pool is replaced by a fresh one."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self.processes = processes_for(settings)
+        # one BLAS thread per worker: the workers are the parallelism (see app/cli.py); spawned
+        # children read this from the environment when numpy loads
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        self._ctx = multiprocessing.get_context("spawn")
+        self._lock = threading.Lock()
+        self._exec = self._new()
+        self.restarts = 0
+
+    def _new(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.processes, mp_context=self._ctx, initializer=_init,
+                                   initargs=(self.settings,))
+
+    def start(self, timeout: float = 300.0) -> list[int]:
+        """Spawn every worker now and wait until each has warmed up; their pids."""
+        with self._lock:
+            ex = self._exec
+        futs = [ex.submit(_pid) for _ in range(self.processes)]
+        return [f.result(timeout) for f in futs]
+
+    def pids(self) -> list[int]:
+        with self._lock:
+            procs = getattr(self._exec, "_processes", None) or {}
+            return sorted(int(p) for p in procs)
+
+    def submit(self, fn: Any, *args: Any) -> Future[Any]:
+        with self._lock:
+            try:
+                return self._exec.submit(fn, *args)
+            except BrokenProcessPool:
+                self._replace()
+                return self._exec.submit(fn, *args)
+
+    def _replace(self) -> None:
+        old = self._exec
+        self._exec = self._new()
+        self.restarts += 1
+        old.shutdown(wait=False, cancel_futures=True)
+        for _ in range(self.processes):  # spawn (and warm) every worker now, not one per call
+            self._exec.submit(_pid)
+
+    async def run(self, fn: Any, *args: Any) -> Any:
+        """`fn(*args)` in a worker, awaited without blocking the event loop. A call whose
+        worker died under it runs once more on the replacement pool."""
+        for attempt in (1, 2):
+            try:
+                return await asyncio.wrap_future(self.submit(fn, *args))
+            except BrokenProcessPool:
+                if attempt == 2:
+                    raise RuntimeError("simulation workers keep dying; try again later") from None
+        raise AssertionError("unreachable")
+
+    def shutdown(self) -> None:
+        with self._lock:
+            self._exec.shutdown(wait=True, cancel_futures=True)
