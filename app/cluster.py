@@ -1,14 +1,13 @@
 """Batch jobs on an existing Dask distributed cluster (``FLEXARM_DASK_SCHEDULER=tcp://host:port``,
 ``flexarm batch --scheduler``).
 
-A job is split into chunks of ``dask_chunk`` runs; each chunk is one Dask task that rebuilds
-its scenarios from the job's base scenario and parameter rows (a few bytes per run on the
-wire, not a whole scenario) and returns their metrics. Results are put back in the job's order,
-so they equal the in-process ones exactly: the same scenarios through the same compiled loop.
-Progress counts finished chunks; cancel withdraws every unfinished task from the scheduler. A
-worker that dies takes its running chunks with it and the scheduler runs them again on another
-worker (Dask's ``allowed-failures``); a chunk that raises is retried ``retries`` times before
-the job reports the error.
+A job's runs are split into chunks of ``dask_chunk`` runs; each chunk is one Dask task
+(its scenarios, ~300 bytes each pickled) returning their metrics. Results are put back in the
+job's order, so they equal the in-process ones exactly: the same scenarios through the same
+compiled loop. Progress counts finished chunks; cancel withdraws every unfinished task from the
+scheduler. A worker that dies takes its running chunks with it and the scheduler runs them again
+on another worker (Dask's ``distributed.scheduler.allowed-failures``, 3 by default); a chunk
+that raises is retried ``retries`` times before the job reports the error.
 
 The workers need the same flexarm installed (``pip install flexarm``, same version as the
 server): the task function is ``app.cluster.chunk_metrics``, sent by reference.
@@ -30,10 +29,9 @@ class ClusterError(RuntimeError):
     """The cluster could not be reached or a chunk failed for good."""
 
 
-def chunk_metrics(base: dict[str, Any], params: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Metrics of ``base.replace(**p)`` for every row ``p`` (runs on a Dask worker)."""
-    sc = Scenario.from_dict(base)
-    return batch_metrics([sc.replace(**p) for p in params])
+def chunk_metrics(scenarios: list[Scenario]) -> list[dict[str, Any]]:
+    """Metrics of a chunk of runs (runs on a Dask worker)."""
+    return batch_metrics(scenarios)
 
 
 class DaskBatch:
@@ -74,29 +72,23 @@ class DaskBatch:
                     raise ClusterError(f"dask scheduler {self.address} unreachable: {e}") from None
             return self._client
 
-    def run(self, base: Scenario, params: Sequence[dict[str, Any]], *,
-            cancel: threading.Event | None = None,
+    def run(self, scenarios: Sequence[Scenario], *, cancel: Any = None,
             progress: Callable[[int], None] | None = None,
             poll: float = 0.05) -> list[dict[str, Any]] | None:
-        """The metrics of every run, in ``params`` order; None if ``cancel`` was set first.
-
-        ``progress(n)`` is called with the number of runs of each finished chunk.
-        """
+        """The metrics of every run, in order; None if ``cancel`` (anything with ``is_set()``)
+        was set first. ``progress(n)`` is called with the run count of each finished chunk."""
         client = self.client()
-        base_d = base.to_dict()
         tag = uuid.uuid4().hex[:12]
-        bounds = [(i, min(i + self.chunk, len(params))) for i in range(0, len(params), self.chunk)]
-        # the base once on the cluster, not once per task
-        [base_f] = client.scatter([base_d], broadcast=False, hash=False)
-        futs = [client.submit(chunk_metrics, base_f, list(params[a:b]), key=f"flexarm-{tag}-{k}",
+        bounds = [(i, min(i + self.chunk, len(scenarios))) for i in range(0, len(scenarios), self.chunk)]
+        futs = [client.submit(chunk_metrics, list(scenarios[a:b]), key=f"flexarm-{tag}-{k}",
                               retries=self.retries, pure=False)
                 for k, (a, b) in enumerate(bounds)]
         results: list[list[dict[str, Any]] | None] = [None] * len(futs)
         pending = set(range(len(futs)))
-        stop = cancel or threading.Event()
+        wait = threading.Event()
         try:
             while pending:
-                if stop.is_set():
+                if cancel is not None and cancel.is_set():
                     return None
                 finished = [k for k in pending if futs[k].done()]
                 for k in finished:
@@ -108,14 +100,21 @@ class DaskBatch:
                     if progress is not None:
                         progress(bounds[k][1] - bounds[k][0])
                 if not finished:
-                    stop.wait(poll)
+                    wait.wait(poll)
         finally:
-            client.cancel([*futs, base_f])  # withdraws what is left; releases what is done
+            client.cancel(futs)  # withdraws what is left, releases what is done
         out: list[dict[str, Any]] = []
         for part in results:
             assert part is not None
             out.extend(part)
         return out
+
+    def chunk_runner(self) -> Callable[[list[Scenario], Any], list[dict[str, Any]]]:
+        """A JobManager ``run``: one manager chunk, split into cluster tasks; [] if cancelled
+        (the manager then sees its token set and marks the job cancelled)."""
+        def run(scenarios: list[Scenario], cancel: Any) -> list[dict[str, Any]]:
+            return self.run(scenarios, cancel=cancel) or []
+        return run
 
     def close(self) -> None:
         with self._lock:

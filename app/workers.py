@@ -19,6 +19,7 @@ import asyncio
 import multiprocessing
 import os
 import threading
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -107,9 +108,9 @@ def simulate_json(sc: Scenario) -> bytes:
     return dumps(result_payload(simulate(sc)))
 
 
-def simulate_csv(sc: Scenario) -> str:
+def simulate_csv(sc: Scenario) -> bytes:
     """POST /simulate's CSV body."""
-    return result_csv(simulate(sc))
+    return result_csv(simulate(sc)).encode()
 
 
 def metrics_chunk(scenarios: list[Scenario]) -> list[dict[str, Any]]:
@@ -126,7 +127,8 @@ def _init(settings: Settings) -> None:
     encode_stream(Scenario(), "warm", settings.stream_chunk, "binary")
 
 
-def _pid() -> int:
+def _pid(hold: float = 0.0) -> int:
+    time.sleep(hold)  # held a moment, so that one warm worker cannot answer for all
     return os.getpid()
 
 
@@ -160,11 +162,19 @@ class SimPool:
                                    initargs=(self.settings,))
 
     def start(self, timeout: float = 300.0) -> list[int]:
-        """Spawn every worker now and wait until each has warmed up; their pids."""
+        """Spawn every worker now and wait until each has warmed up; their pids. (A worker
+        takes tasks only once its initializer has run: ask until every one has answered.)"""
         with self._lock:
             ex = self._exec
-        futs = [ex.submit(_pid) for _ in range(self.processes)]
-        return [f.result(timeout) for f in futs]
+        seen: set[int] = set()
+        deadline = time.monotonic() + timeout
+        while len(seen) < self.processes:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError(f"{len(seen)} of {self.processes} workers ready after {timeout:g} s")
+            futs = [ex.submit(_pid, 0.05) for _ in range(self.processes)]
+            seen.update(f.result(left) for f in futs)
+        return sorted(seen)
 
     def pids(self) -> list[int]:
         with self._lock:

@@ -28,7 +28,8 @@ def free_port() -> int:
 
 @pytest.fixture(scope="session")
 def client() -> Iterator[TestClient]:
-    with TestClient(create_app(Settings(), with_viewer=WITH_VIEWER)) as c:
+    # a Host the allow-list knows (TestClient says "testserver" by default)
+    with TestClient(create_app(Settings(), with_viewer=WITH_VIEWER), base_url="http://127.0.0.1") as c:
         yield c
 
 
@@ -51,7 +52,7 @@ class LiveServer:
 
     def start(self) -> LiveServer:
         self.thread.start()
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 240  # the app spawns and warms its workers first
         while time.monotonic() < deadline:
             with contextlib.suppress(httpx.HTTPError):
                 if httpx.get(f"{self.url}/healthz", timeout=1).status_code == 200:

@@ -6,34 +6,41 @@ import asyncio
 import concurrent.futures
 import contextlib
 import logging
-import re
 import uuid
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
-from ..limits import json_depth_exceeds
+from ..deps import SettingsDep, ViewerDep
+from ..limits import ClientLimitError, json_depth_exceeds
 from ..origin import origin_allowed
 from ..payloads import dumps
 from ..settings import Settings
-from ..workers import StreamError, StreamRun, stream_task
+from ..tabs import TAB_RE, TAB_RULE
+from ..workers import SimPool, StreamError, StreamRun, stream_task
+from .common import client_of
+
+if TYPE_CHECKING:
+    from ..viewer import ArmViewer
 
 router = APIRouter(tags=["stream"])
 log = logging.getLogger("flexarm.stream")
-TAB_RE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 MAX_ID = 128
 
 
 class Stream:
     """One websocket: receives commands, runs at most one simulation stream at a time."""
 
-    def __init__(self, ws: WebSocket, tab: str, settings: Settings) -> None:
+    def __init__(self, ws: WebSocket, tab: str, settings: Settings, procs: SimPool,
+                 viewer: ArmViewer | None) -> None:
         self.ws = ws
         self.tab = tab
         self.settings = settings
+        self.procs = procs  # the worker processes (app/workers.py)
+        self.viewer = viewer
         self.task: asyncio.Task[None] | None = None
         self.send_lock = asyncio.Lock()
         self.closed = False
@@ -84,7 +91,9 @@ class Stream:
                 await self.task
         self.task = None
         if self.inflight is not None:
-            self.inflight.cancel()  # still queued for a worker: it never runs
+            # still queued for a worker: withdrawn, it never runs. One already running in a
+            # worker finishes (a stream run takes a few ms; the core's budget bounds the rest).
+            self.inflight.cancel()
 
     async def handle(self, text: str) -> None:
         if len(text) > self.settings.ws_max_message:
@@ -122,8 +131,7 @@ class Stream:
             await self.cancel()
             await self.send(dumps({"type": "cancelled", "id": self.last_id}))
         elif kind == "replay":
-            viewer = getattr(self.ws.app.state, "viewer", None)
-            ok = viewer is not None and viewer.replay(self.tab)
+            ok = self.viewer is not None and self.viewer.replay(self.tab)
             if ok:
                 await self.send(dumps({"type": "replay", "id": self.last_id}))
             else:
@@ -133,7 +141,7 @@ class Stream:
         else:
             await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
 
-    def play(self, viewer: Any, run: StreamRun) -> None:
+    def play(self, viewer: ArmViewer, run: StreamRun) -> None:
         """The run on this tab's 3D arm (the viewer is in this process; the worker sent the
         series). A diverged run ends in NaN (the simulator stops past 1e6 rad) and the viewer
         refuses non-finite samples: play the finite part. The 3D view is a side show: whatever
@@ -144,7 +152,9 @@ class Stream:
         if n == 0:
             return
         try:
-            viewer.play(self.tab, *(a[:n] for a in series), tip_mass=run.tip_mass, length=run.length)
+            t, theta_m, theta_t, theta_ref = (a[:n] for a in series)
+            viewer.play(self.tab, t, theta_m, theta_t, theta_ref, tip_mass=run.tip_mass,
+                        length=run.length)
         except ValueError as e:
             log.warning("3D view: run not played: %s", e)
 
@@ -158,8 +168,8 @@ class Stream:
                     await asyncio.wrap_future(self.inflight)
             # validation, simulation and encoding all happen in a worker process (app/workers.py)
             for attempt in (1, 2):
-                self.inflight = self.ws.app.state.procs.submit(stream_task, scenario, run_id,
-                                                               self.settings.stream_chunk, fmt)
+                self.inflight = self.procs.submit(stream_task, scenario, run_id,
+                                                  self.settings.stream_chunk, fmt)
                 try:
                     out = await asyncio.wrap_future(self.inflight)
                     break
@@ -172,9 +182,8 @@ class Stream:
             frames = out.frames
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
-            viewer = getattr(self.ws.app.state, "viewer", None)
-            if viewer is not None:
-                self.play(viewer, out)
+            if self.viewer is not None:
+                self.play(self.viewer, out)
             t0 = loop.time()
             chunk = self.settings.stream_chunk
             n = len(out.t)
@@ -199,22 +208,31 @@ class Stream:
 
 
 @router.websocket("/api/v1/stream")
-async def stream(ws: WebSocket) -> None:
-    st = ws.app.state
-    settings: Settings = st.settings
+async def stream(ws: WebSocket, settings: SettingsDep, viewer: ViewerDep) -> None:
+    st = ws.app.state  # the open-streams count, this router's own bookkeeping
     tab = ws.query_params.get("tab") or uuid.uuid4().hex
     if not origin_allowed(ws.headers, settings.cors_origins):
         await ws.close(code=1008, reason="origin: cross-site pages may not open streams")
         return
     if not TAB_RE.match(tab):
-        await ws.close(code=1008, reason="tab: 1-64 characters A-Z a-z 0-9 _ -")
+        await ws.close(code=1008, reason=f"tab: {TAB_RULE}")
         return
-    if st.streams >= settings.max_streams:
-        await ws.close(code=1013, reason="too many streams; try again later")
+    client = client_of(ws)
+    try:
+        st.stream_slots.acquire(client)
+    except ClientLimitError as e:
+        # accepted, then closed with 1013 "try again later" (as the README says): a browser
+        # sees the code and the reason; a refused handshake would only show a failed connect
+        await ws.accept()
+        await ws.close(code=1013, reason=e.detail[:120])
         return
-    await ws.accept()
+    try:
+        await ws.accept()
+    except BaseException:
+        st.stream_slots.release(client)
+        raise
     st.streams += 1
-    s = Stream(ws, tab, settings)
+    s = Stream(ws, tab, settings, st.procs, viewer)
     s.receiver = asyncio.current_task()
     try:
         while not s.closed:
@@ -241,3 +259,4 @@ async def stream(ws: WebSocket) -> None:
         s.closed = True
         await s.cancel()
         st.streams -= 1
+        st.stream_slots.release(client)

@@ -283,7 +283,8 @@ def test_a_killed_worker_is_replaced_and_streams_go_on(server):
     async def go(i):
         async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
             await ws.send(json.dumps({"type": "run", "id": f"k{i}", "scenario": {"duration": 0.5}}))
-            return (await collect(ws, f"k{i}"))[-1]
+            # the first waits for a fresh worker to start and warm (tens of s on a busy machine)
+            return (await collect(ws, f"k{i}", timeout=240))[-1]
 
     frames = [run(go(i)) for i in range(3)]  # the first meets the broken pool: it is retried
     assert [f["type"] for f in frames] == ["done"] * 3
