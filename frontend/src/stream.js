@@ -21,6 +21,11 @@ export function streamUrl(loc, tabId) {
 }
 
 export class Stream {
+  /**
+   * @param {string} url
+   * @param {{onMessage?: (msg: any) => void, onStatus?: (state: 'connecting' | 'open' | 'closed') => void, format?: 'binary' | 'json'}} [handlers]
+   *   format: how run chunks are asked ("binary" frames by default; "json" as scripts get them)
+   */
   constructor(url, { onMessage, onStatus, format = 'binary' } = {}) {
     this.url = url;
     this.format = format;
@@ -108,7 +113,7 @@ export const TAB_ID_RE = /^[A-Za-z0-9_-]{1,64}$/;
 /** A random id for this browser tab, kept in sessionStorage (reloads keep it). */
 export function getTabId(storage, random = Math.random) {
   const KEY = 'flexarm.tabId';
-  let id = null;
+  let id;
   try {
     id = storage?.getItem(KEY);
   } catch {
