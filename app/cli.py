@@ -126,6 +126,11 @@ def batch(
     sweep: Annotated[Path, typer.Argument(
         help='{"base": {...}, "sweep": {"plant.tip_mass": [..]}, "mode": "grid"}')],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout)")] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        envvar="FLEXARM_DASK_SCHEDULER",
+        help="run on this Dask distributed scheduler, tcp://host:port (its workers need flexarm "
+             "installed) [env FLEXARM_DASK_SCHEDULER; default: this machine]")] = None,
+    chunk: Annotated[int, typer.Option(min=1, help="runs per Dask task (with --scheduler)")] = 2048,
 ) -> None:
     """Run a sweep (grid or zip over field paths) with a progress bar; write one CSV row per run."""
     from flexarm_core import Scenario, ScenarioError, batch_metrics
@@ -152,13 +157,33 @@ def batch(
     job = Job(id="cli", mode=mode, sweep=spec, scenarios=scenarios)
     tty = sys.stderr.isatty()
     with typer.progressbar(length=job.total, label="simulating", file=sys.stderr) as bar:
-        for start in range(0, job.total, CHUNK):
-            mets = batch_metrics(scenarios[start : start + CHUNK])
-            job.add(start, mets)
-            bar.update(len(mets))
+        seen = [0]
+
+        def step(n: int) -> None:
+            bar.update(n)
+            seen[0] += n
             if not tty:  # click draws no bar into a pipe or a log: print the progress as lines
-                done = job.done
-                print(f"simulating {done}/{job.total} ({100 * done // job.total}%)", file=sys.stderr)
+                print(f"simulating {seen[0]}/{job.total} ({100 * seen[0] // job.total}%)",
+                      file=sys.stderr)
+
+        if scheduler:
+            from .cluster import ClusterError, DaskBatch
+
+            typer.echo(f"on the Dask cluster at {scheduler}", err=True)
+            cluster = DaskBatch(scheduler, chunk)
+            try:
+                mets = cluster.run(scenarios, progress=step)
+            except ClusterError as e:
+                _fail(str(e))
+            finally:
+                cluster.close()
+            assert mets is not None  # no cancel here
+            job.add(0, mets)
+        else:
+            for start in range(0, job.total, CHUNK):
+                part = batch_metrics(scenarios[start : start + CHUNK])
+                job.add(start, part)
+                step(len(part))
     text = job.csv()
     if output is None:
         sys.stdout.write(text)

@@ -215,7 +215,7 @@ class JobManager:
                  max_stored: int = 1024, per_client_stored: int = 16,
                  max_stored_runs: int = 1_000_000, ttl: float = 900.0,
                  run: Callable[[list[Scenario], CancelToken], list[dict[str, Any]]] = run_metrics,
-                 max_chunk: int = CHUNK) -> None:
+                 max_chunk: int = CHUNK, min_chunk: int = 1) -> None:
         self.max_active = max_active
         self.per_client = per_client
         self.max_stored = max_stored
@@ -223,7 +223,10 @@ class JobManager:
         self.max_stored_runs = max_stored_runs
         self.ttl = ttl
         self._run_chunk = run
-        self.max_chunk = max_chunk  # larger on a cluster (app/cluster.py splits it into tasks)
+        # on a cluster (app/cluster.py splits a chunk into tasks) chunks are larger, and never
+        # sized below a task by the round trip's latency
+        self.max_chunk = max_chunk
+        self.min_chunk = min_chunk
         self._jobs: OrderedDict[str, Job] = OrderedDict()  # submission order
         self._turns: OrderedDict[str, None] = OrderedDict()  # clients in round-robin order
         self._cond = threading.Condition()
@@ -284,6 +287,7 @@ class JobManager:
                                     f"{self.ttl:g} s); try again later")
             job = Job(id=uuid.uuid4().hex, mode=mode, sweep=sweep, scenarios=scenarios,
                       client=client)
+            job.chunk = max(job.chunk, self.min_chunk)
             self._jobs[job.id] = job
             self._turns.setdefault(client, None)
             self._cond.notify_all()
@@ -378,7 +382,8 @@ class JobManager:
                     job.add(start, mets)
                     # size the next chunk to cost about TARGET_CHUNK_SECONDS
                     per_run = took / max(1, stop - start)
-                    job.chunk = int(min(self.max_chunk, max(1, TARGET_CHUNK_SECONDS / max(per_run, 1e-6))))
+                    fit = TARGET_CHUNK_SECONDS / max(per_run, 1e-6)
+                    job.chunk = int(min(self.max_chunk, max(self.min_chunk, fit)))
                     if job.done >= job.total:
                         status = "done"
                 if status is not None:

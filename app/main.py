@@ -25,6 +25,7 @@ from .routers import batch, design, frontend, health, scenarios, stream
 from .routers import simulate as simulate_router
 from .security import HostAllowList, SecurityHeaders
 from .settings import Settings
+from .sweepcache import SharedSweeps
 from .workers import SimPool
 
 log = logging.getLogger("flexarm")
@@ -55,12 +56,14 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
                              if settings.dask_scheduler else None)
         batch_on: dict[str, Any] = ({} if app.state.cluster is None else
                                     {"run": app.state.cluster.chunk_runner(),
-                                     "max_chunk": 8 * settings.dask_chunk})
+                                     "max_chunk": 8 * settings.dask_chunk,
+                                     "min_chunk": settings.dask_chunk})
         app.state.jobs = JobManager(
             settings.max_running_jobs, max_active=settings.max_active_jobs,
             per_client=settings.max_jobs_per_client, max_stored=settings.max_stored_jobs,
             per_client_stored=settings.max_stored_jobs_per_client,
             max_stored_runs=settings.max_stored_runs, ttl=settings.job_ttl, **batch_on)
+        app.state.sweeps = SharedSweeps(settings.max_stored_jobs)  # identical sweeps, one job
         app.state.gate = ClientGate(settings.simulations_per_client,
                                     settings.max_requests_per_client - settings.simulations_per_client)
         app.state.answers = AnswerBudget(settings.max_answer_bytes)

@@ -121,10 +121,19 @@ def metrics_chunk(scenarios: list[Scenario]) -> list[dict[str, Any]]:
 def _init(settings: Settings) -> None:
     global _settings
     _settings = settings
+    # a server killed with SIGKILL cannot stop its workers: they notice and leave by themselves
+    parent = os.getppid()
+    threading.Thread(target=_exit_with, args=(parent,), daemon=True, name="flexarm-orphan").start()
     # warm the compiled kernels and the design path: the first run of a class pays nothing
     simulate(Scenario())
     batch_metrics([Scenario()])
     encode_stream(Scenario(), "warm", settings.stream_chunk, "binary")
+
+
+def _exit_with(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(0)
 
 
 def _pid(hold: float = 0.0) -> int:

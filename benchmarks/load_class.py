@@ -1,10 +1,13 @@
-"""A class of 30: many students dragging sliders at once, each with the 3D view open.
+"""A class of 30 or 100: many students changing parameters at once, each with the 3D view open.
 
 Starts `python -m app serve` on a free loopback port (or uses --url), then for --seconds:
 
 - --clients websocket clients on /api/v1/stream?tab=<id>, each sending a new run every --interval
-  seconds: a slider drag, i.e. a random walk of plant.tip_mass and controller.outer_pole on the
-  dashboard's slider steps (0.001 kg, 0.5 rad/s). Latest wins on the server: a run still in flight
+  seconds. --values arbitrary (the default): plant.tip_mass and controller.outer_pole drawn at
+  full precision within the sliders' ranges, as number boxes and scripts send them (every run a
+  fresh controller design); --values slider: a drag, a random walk on the dashboard's slider steps
+  (0.001 kg, 0.5 rad/s). --format binary (the default, as the dashboard asks) or json chunks.
+  Latest wins on the server: a run still in flight
   when the next one arrives is superseded. Measured: request-to-`done` of the runs that complete,
   the runs superseded (sent, never done), and every error (error frames, malformed or out-of-order
   frames, a done of the wrong id, a dropped socket);
@@ -20,7 +23,12 @@ set is built; with --passes N the class runs N times and the last pass may add <
 The machine's CPU use by other processes meanwhile is reported too: the figures mean little when
 something else is eating the cores.
 
-Usage: python benchmarks/load_class.py [--clients 30 --seconds 30 --interval 0.1 --tabs 30]
+The server's RSS and CPU include its worker processes (app/workers.py). One load generator stands
+in for a class of machines: the server is started with per-client stream and 3D-view limits
+raised to the class size (FLEXARM_MAX_STREAMS_PER_CLIENT, FLEXARM_MAX_BRIDGES_PER_CLIENT).
+
+Usage: python benchmarks/load_class.py [--clients 100 --seconds 30 --interval 0.1 --tabs 30
+       --p95-target 150 --completed-target 0.9 --check]
 tests/lab/test_load.py runs `run_load` in a short form with full frame validation.
 """
 
@@ -36,6 +44,7 @@ import random
 import re
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import tempfile
@@ -54,6 +63,10 @@ import websockets.exceptions
 ROOT = Path(__file__).resolve().parents[1]
 VISER_SUBPROTOCOL = "viser-v1.1.1"  # pyproject pins viser==1.1.1; the bridge refuses others
 # orjson writes keys in insertion order: every run frame starts {"type":"...","id":...
+BIN_MAGIC = b"FXCH"  # the binary chunk frame of app/frames.py (its header, parsed here by hand)
+BIN_HEAD = struct.Struct("<4sBBHIIHH")
+SIGNAL_NAMES = ("t", "theta_t_ref", "theta_t", "theta_m_ref", "theta_mr", "theta_m", "error", "u",
+                "gamma")
 HEAD_RE = re.compile(rb'^\{"type":"([a-z]+)","id":("(?:[^"\\]|\\.)*"|null|-?[0-9]+)')
 SLIDERS = {  # path: (min, max, step, start) as in frontend/src/controls.js, ranges kept sane
     "plant.tip_mass": (0.005, 0.2, 0.001, 0.03),
@@ -85,7 +98,28 @@ def summary_ms(v: list[float]) -> dict[str, float | None]:
 # ------------------------------------------------------------------------------ server process
 
 
+def family(pid: int) -> list[int]:
+    """``pid`` and its descendants (the server's worker processes)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for t in os.listdir(f"/proc/{p}/task"):
+                kids = Path(f"/proc/{p}/task/{t}/children").read_text().split()
+                todo.extend(int(k) for k in kids)
+        except OSError:
+            continue
+    return out
+
+
 def rss_mib(pid: int) -> float | None:
+    """RSS of the server and its worker processes [MiB]."""
+    vals = [r for r in (_rss_one(p) for p in family(pid)) if r is not None]
+    return round(sum(vals), 1) if vals else None
+
+
+def _rss_one(pid: int) -> float | None:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
             if line.startswith("VmRSS:"):
@@ -103,6 +137,12 @@ def threads_of(pid: int) -> int | None:
 
 
 def cpu_seconds(pid: int) -> float | None:
+    """CPU time of the server and its worker processes [s]."""
+    vals = [c for c in (_cpu_one(p) for p in family(pid)) if c is not None]
+    return sum(vals) if vals else None
+
+
+def _cpu_one(pid: int) -> float | None:
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
@@ -143,7 +183,7 @@ class ServerProcess:
     def pid(self) -> int:
         return self.proc.pid
 
-    def wait_healthy(self, timeout: float = 120.0) -> None:
+    def wait_healthy(self, timeout: float = 300.0) -> None:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -212,11 +252,14 @@ class StreamClient:
     newer one started); otherwise only the frame's head is read for chunks (to keep the load
     generator, which shares the machine, cheap) and other frames are parsed in full."""
 
-    def __init__(self, base_ws: str, tab: str, rng: random.Random, validate: bool) -> None:
+    def __init__(self, base_ws: str, tab: str, rng: random.Random, validate: bool,
+                 values: str = "slider", fmt: str = "json") -> None:
         self.url = f"{base_ws}/api/v1/stream?tab={tab}"
         self.st = StreamStats(tab)
         self.rng = rng
         self.validate = validate
+        self.arbitrary = values == "arbitrary"
+        self.fmt = fmt
         self.values = {k: v[3] for k, v in SLIDERS.items()}
         self.sent_at: dict[str, float] = {}
         self.newest_started = -1  # sequence number of the newest run that started
@@ -232,9 +275,14 @@ class StreamClient:
             self.st.errors.append("...")
 
     def scenario(self) -> dict[str, Any]:
-        """The next slider position: a drag moves a few steps, within the slider's range."""
+        """The next parameters: arbitrary values in the sliders' ranges, or a drag (a few
+        steps of the slider)."""
         out: dict[str, Any] = {}
         for path, (lo, hi, step, _) in SLIDERS.items():
+            group, name = path.split(".")
+            if self.arbitrary:  # full precision: no two runs share a controller design
+                out.setdefault(group, {})[name] = self.rng.uniform(lo, hi)
+                continue
             v = self.values[path] + step * self.rng.randint(-4, 4)
             v = round(min(hi, max(lo, v)) / step) * step
             self.values[path] = v
@@ -249,7 +297,8 @@ class StreamClient:
     async def send_run(self) -> None:
         assert self.ws is not None
         run_id = f"{self.st.tab}-{self.st.sent}"
-        msg = {"type": "run", "id": run_id, "scenario": self.scenario(), "pace": "fast"}
+        msg = {"type": "run", "id": run_id, "scenario": self.scenario(), "pace": "fast",
+               "format": self.fmt}
         self.sent_at[run_id] = time.perf_counter()
         self.st.last_sent = run_id
         self.st.sent += 1
@@ -273,6 +322,9 @@ class StreamClient:
             self.idle.set()
 
     def _frame(self, raw: bytes, now: float) -> None:
+        if raw[:4] == BIN_MAGIC:
+            self._binary(raw)
+            return
         head = HEAD_RE.match(raw[:200])
         if head is None:
             kind, rid = None, None
@@ -335,6 +387,35 @@ class StreamClient:
             del self.expect[old]
         if rid == self.st.last_sent:
             self.idle.set()
+
+    def _binary(self, raw: bytes) -> None:
+        """A binary chunk (app/frames.py): the header is read, the arrays only in validate mode."""
+        if self.fmt != "binary":
+            self._err("binary chunk on a json stream")
+            return
+        try:
+            _, ver, dtype, nsig, off, n, ilen, nlen = BIN_HEAD.unpack_from(raw)
+            rid = orjson.loads(raw[BIN_HEAD.size : BIN_HEAD.size + ilen])
+        except (struct.error, orjson.JSONDecodeError) as e:
+            self._err(f"malformed binary chunk: {e}")
+            return
+        if not isinstance(rid, str) or rid not in self.sent_at:
+            self._err(f"binary chunk of an id never sent: {rid!r}")
+            return
+        if _seq(rid) < self.newest_started:
+            self._err(f"chunk of {rid} after newer run {self.newest_started} started")
+            return
+        exp = self.expect.get(rid)
+        if exp is None or off != exp[0]:
+            self._err(f"chunk of {rid} at offset {off}, expected {exp and exp[0]}")
+            return
+        if self.validate:
+            start = BIN_HEAD.size + ilen + nlen
+            start += -start % 8
+            if (ver, dtype, nsig) != (1, 1, len(SIGNAL_NAMES)) or len(raw) != start + 8 * n * nsig:
+                self._err(f"binary chunk of {rid}: bad layout ({ver}, {dtype}, {nsig}, {len(raw)} bytes)")
+                return
+        exp[0] += n
 
     async def close(self) -> None:
         if self.ws is not None:
@@ -425,7 +506,8 @@ async def _probe(base_ws: str, stop: asyncio.Event, out: list[float], errors: li
 
 async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, interval: float = 0.1,
                    tabs: int = 30, seed: int = 0, validate: bool = False, keep_viser_frames: int = 0,
-                   drain: float = 15.0, linger: float = 0.0, tab_seed: int | None = None) -> dict[str, Any]:
+                   drain: float = 15.0, linger: float = 0.0, tab_seed: int | None = None,
+                   values: str = "slider", fmt: str = "json") -> dict[str, Any]:
     """Run the class against a server at `base_url`; returns the figures and the clients.
     `linger`: seconds the 3D views stay open after the last run completed (a run restarts its
     tab's playback, so during the drags the arms mostly show the start of each run)."""
@@ -434,8 +516,8 @@ async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, i
     # the tab ids (the students) from their own seed: a second pass can be the same class again
     id_rng = random.Random(seed if tab_seed is None else tab_seed)
     ids = [f"lab{i}x{id_rng.getrandbits(48):012x}" for i in range(max(clients, tabs))]
-    streams = [StreamClient(base_ws, ids[i], random.Random(rng.getrandbits(64)), validate)
-               for i in range(clients)]
+    streams = [StreamClient(base_ws, ids[i], random.Random(rng.getrandbits(64)), validate,
+                            values, fmt) for i in range(clients)]
     views = [ViserTab(base_ws, ids[i], keep_viser_frames) for i in range(tabs)]
     setup_errors: list[str] = []
     probe_rtt: list[float] = []
@@ -508,6 +590,7 @@ async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, i
         "errors": len(errors),
         "error_samples": errors[:10],
         "runs": {"sent": sent, "completed": completed, "superseded": sent - completed,
+                 "completed_fraction": round(completed / sent, 4) if sent else None,
                  "per_second": round(sent / load_seconds, 1) if load_seconds else None},
         "request_to_done_ms": summary_ms(lat),
         "probe_ping_ms": summary_ms(probe_rtt),
@@ -543,7 +626,7 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
     try:
         out = await run_load(base_url, clients=args.clients, seconds=args.seconds,
                              interval=args.interval, tabs=args.tabs, seed=args.seed,
-                             validate=args.validate)
+                             validate=args.validate, values=args.values, fmt=args.format)
     finally:
         sampler.cancel()
     wall = time.perf_counter() - t0
@@ -570,7 +653,7 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
         for k in range(1, args.passes):
             o = await run_load(base_url, clients=args.clients, seconds=args.seconds,
                                interval=args.interval, tabs=args.tabs, seed=args.seed + k,
-                               tab_seed=args.seed)
+                               tab_seed=args.seed, values=args.values, fmt=args.format)
             again.append({"errors": o["errors"], "p95_ms": o["request_to_done_ms"]["p95"],
                           "completed": o["runs"]["completed"], "rss_mib_after": rss_mib(pid)})
             out["errors"] += o["errors"]
@@ -607,7 +690,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--passes", type=int, default=1, help="run the class this many times (memory check)")
     ap.add_argument("--validate", action="store_true", help="parse and check every frame")
     ap.add_argument("--url", help="use a running server instead of starting one (no RSS/CPU figures)")
-    ap.add_argument("--p95-target", type=float, default=250.0, help="p95 request-to-done target [ms]")
+    ap.add_argument("--values", choices=("arbitrary", "slider"), default="arbitrary",
+                    help="parameter values: arbitrary floats (number boxes, scripts) or slider steps")
+    ap.add_argument("--format", choices=("binary", "json"), default="binary",
+                    help="chunk frames asked for (the dashboard asks binary)")
+    ap.add_argument("--p95-target", type=float, default=150.0, help="p95 request-to-done target [ms]")
+    ap.add_argument("--completed-target", type=float, default=0.9,
+                    help="fraction of runs that must complete (not superseded)")
     ap.add_argument("--rss-slack", type=float, default=16.0,
                     help="allowed RSS growth after the warm-up (a third into the load) [MiB]")
     ap.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
@@ -620,7 +709,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.url:
         base_url = args.url.rstrip("/")
     else:
-        srv = ServerProcess()
+        # one load generator is the whole class: its per-client limits are the class size
+        size = str(max(args.clients, args.tabs) + 8)
+        srv = ServerProcess(env={"FLEXARM_MAX_STREAMS_PER_CLIENT": size,
+                                 "FLEXARM_MAX_BRIDGES_PER_CLIENT": size})
         srv.__enter__()
         base_url = srv.url
     try:
@@ -652,10 +744,12 @@ def main(argv: list[str] | None = None) -> int:
             srv_fig["rss_mib_growth"]["per_pass"] = steps
             rss_ok = steps[-1] <= args.rss_slack / 4
     out["config"] = {k: getattr(args, k) for k in ("clients", "seconds", "interval", "tabs", "seed",
-                                                   "passes", "validate")}
+                                                   "passes", "validate", "values", "format")}
     out["targets"] = {"zero_errors": out["errors"] == 0,
                       f"p95_le_{args.p95_target:g}ms": p95 is not None and p95 <= args.p95_target,
-                      "memory_flat": rss_ok}
+                      "memory_flat": rss_ok,
+                      f"completed_ge_{args.completed_target:g}": (
+                          (out["runs"]["completed_fraction"] or 0.0) >= args.completed_target)}
     out["pass"] = all(out["targets"].values())
     print(json.dumps(out, indent=2))
     return 0 if out["pass"] or not args.check else 1

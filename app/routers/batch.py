@@ -16,6 +16,7 @@ from ..errors import ApiError, responses
 from ..jobs import Job, JobLimitError, expand
 from ..payloads import dumps
 from ..schemas import BatchCreated, BatchRequest, BatchStatus
+from ..sweepcache import sweep_key
 from .common import check_size, client_of, off_loop, scenario_from, settings_of
 
 router = APIRouter(prefix="/api/v1", tags=["batch"])
@@ -50,11 +51,23 @@ async def create(request: Request, body: BatchRequest) -> Any:
     def build() -> list[Scenario]:
         return expand(base, sweep, body.mode, settings.max_sweep_runs, check)
 
-    scenarios = await off_loop(request, build)
-    try:
-        job = request.app.state.jobs.submit(body.mode, sweep, scenarios, client=client_of(request))
-    except JobLimitError as e:
-        raise ApiError(429, f"jobs: {e}", None, headers={"retry-after": "5"}) from None
+    # identical requests (a class opening the same sweep) share one job (app/sweepcache.py)
+    jobs, shared = request.app.state.jobs, request.app.state.sweeps
+    key = sweep_key(base, sweep, body.mode)
+    async with shared.single(key):
+        jid = shared.lookup(key)
+        if jid is not None:
+            old = jobs.get(jid)
+            if old is not None and old.status in ("running", "done"):
+                shared.hold(key, old.id)
+                return {"id": old.id, "total": old.total}
+            shared.forget(key)
+        scenarios = await off_loop(request, build)
+        try:
+            job = jobs.submit(body.mode, sweep, scenarios, client=client_of(request))
+        except JobLimitError as e:
+            raise ApiError(429, f"jobs: {e}", None, headers={"retry-after": "5"}) from None
+        shared.hold(key, job.id)
     return {"id": job.id, "total": job.total}
 
 
@@ -104,7 +117,11 @@ async def status(request: Request, job_id: str,
 async def cancel(request: Request, job_id: str) -> Any:
     """Cancel a job: it stops within its running chunk (well under a second) and its status
     becomes ``cancelled``; the runs it finished are dropped. A finished job is left as it is."""
-    _job(request, job_id)
+    held = _job(request, job_id)
+    others = request.app.state.sweeps.release(job_id)
+    if others:  # other requests share this job: it keeps running for them
+        return {**held.status_dict(with_results=False),
+                "detail": f"shared with {others} other identical request(s): it keeps running for them"}
     jobs = request.app.state.jobs
     job = jobs.cancel(job_id)
     if job is None:  # expired in between

@@ -5,7 +5,7 @@ import { api, isAbort } from './api.js';
 import { PoleMap, finitePoles } from './polemap.js';
 import { fmtNum, fmtPole, gmDb, METRIC_DEFS } from './format.js';
 import { COLORS } from './plotdata.js';
-import { linspace, sweepColumns } from './sweep.js';
+import { linspace, submitSweep, sweepColumns, sweepStateText } from './sweep.js';
 
 const LOOPS = [
   { key: 'outer', label: 'Outer (design mass)', stroke: COLORS.live },
@@ -247,7 +247,17 @@ export class AnalysisView {
     const job = { id: null, cancelled: false };
     this.sweepJob = job;
     try {
-      const { id } = await api('/api/v1/batch', { method: 'POST', body: { base, sweep: { 'plant.tip_mass': values }, mode: 'grid' } });
+      // a class opening this view together may meet a busy server: retry, saying so
+      const submitted = await submitSweep((b) => api('/api/v1/batch', { method: 'POST', body: b }),
+        { base, sweep: { 'plant.tip_mass': values }, mode: 'grid' }, {
+          isCancelled: () => job.cancelled,
+          onState: (s) => {
+            msg.dataset.sweepState = s.state;
+            msg.textContent = sweepStateText(s);
+          },
+        });
+      if (!submitted) return;
+      const { id } = submitted;
       job.id = id;
       const t0 = performance.now();
       for (;;) {
@@ -256,7 +266,8 @@ export class AnalysisView {
         if (job.cancelled) return;
         progress.max = st.total || values.length;
         progress.value = st.done ?? 0;
-        msg.textContent = `${st.done ?? 0} / ${st.total ?? values.length} runs`;
+        msg.dataset.sweepState = st.status;
+        msg.textContent = st.status === 'running' && !st.done ? 'queued…' : `${st.done ?? 0} / ${st.total ?? values.length} runs`;
         if (st.status === 'done') {
           this.sweep = { results: st.results, base };
           this._renderSweep();
