@@ -65,8 +65,6 @@ VISER_SUBPROTOCOL = "viser-v1.1.1"  # pyproject pins viser==1.1.1; the bridge re
 # orjson writes keys in insertion order: every run frame starts {"type":"...","id":...
 BIN_MAGIC = b"FXCH"  # the binary chunk frame of app/frames.py (its header, parsed here by hand)
 BIN_HEAD = struct.Struct("<4sBBHIIHH")
-SIGNAL_NAMES = ("t", "theta_t_ref", "theta_t", "theta_m_ref", "theta_mr", "theta_m", "error", "u",
-                "gamma")
 HEAD_RE = re.compile(rb'^\{"type":"([a-z]+)","id":("(?:[^"\\]|\\.)*"|null|-?[0-9]+)')
 SLIDERS = {  # path: (min, max, step, start) as in frontend/src/controls.js, ranges kept sane
     "plant.tip_mass": (0.005, 0.2, 0.001, 0.03),
@@ -264,6 +262,7 @@ class StreamClient:
         self.sent_at: dict[str, float] = {}
         self.newest_started = -1  # sequence number of the newest run that started
         self.expect: dict[str, list[int]] = {}  # run id -> [next offset, n]
+        self.signals: dict[str, int] = {}  # run id -> signal count its started frame announced
         self.ws: websockets.asyncio.client.ClientConnection | None = None
         self.idle = asyncio.Event()  # set when the last sent run is settled
         self.idle.set()
@@ -359,6 +358,8 @@ class StreamClient:
                 self._err(f"started {rid} after a newer run started")
             self.newest_started = seq
             self.expect[rid] = [0, int(m["n"])]
+            if self.fmt == "binary":
+                self.signals[rid] = len(m.get("signals") or ())
             return
         if seq < self.newest_started:
             self._err(f"{kind} of {rid} after newer run {self.newest_started} started")
@@ -385,6 +386,8 @@ class StreamClient:
         self.st.latencies.append(now - self.sent_at[rid])
         for old in [k for k in self.expect if _seq(k) < seq]:
             del self.expect[old]
+        for old in [k for k in self.signals if _seq(k) <= seq]:
+            del self.signals[old]
         if rid == self.st.last_sent:
             self.idle.set()
 
@@ -412,7 +415,8 @@ class StreamClient:
         if self.validate:
             start = BIN_HEAD.size + ilen + nlen
             start += -start % 8
-            if (ver, dtype, nsig) != (1, 1, len(SIGNAL_NAMES)) or len(raw) != start + 8 * n * nsig:
+            want = self.signals.get(rid)
+            if (ver, dtype, nsig) != (1, 1, want) or len(raw) != start + 8 * n * nsig:
                 self._err(f"binary chunk of {rid}: bad layout ({ver}, {dtype}, {nsig}, {len(raw)} bytes)")
                 return
         exp[0] += n
