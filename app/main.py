@@ -17,11 +17,12 @@ from flexarm_core import Scenario, __version__, batch_metrics, simulate
 
 from . import docs, errors
 from .answers import AnswerBudget
-from .cancel import Tokens
+from .cancel import Tokens, budget_of, run_metrics
 from .cluster import DaskBatch
 from .jobs import JobManager
 from .limits import BodyLimit, ClientGate, ClientIdentity, ClientSlots
 from .routers import batch, design, frontend, health, scenarios, stream
+from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .security import HostAllowList, SecurityHeaders
 from .settings import Settings
@@ -54,8 +55,9 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         # FLEXARM_DASK_SCHEDULER: batch chunks on that Dask cluster (app/cluster.py), else here
         app.state.cluster = (DaskBatch(settings.dask_scheduler, settings.dask_chunk)
                              if settings.dask_scheduler else None)
-        batch_on: dict[str, Any] = ({} if app.state.cluster is None else
-                                    {"run": app.state.cluster.chunk_runner(),
+        batch_on: dict[str, Any] = (
+            {"run": lambda scs, token: run_metrics(scs, token, budget=budget_of(settings))}
+            if app.state.cluster is None else {"run": app.state.cluster.chunk_runner(),
                                      "max_chunk": 8 * settings.dask_chunk,
                                      "min_chunk": settings.dask_chunk})
         app.state.jobs = JobManager(
@@ -97,7 +99,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     docs.mount(app)
     errors.install(app)
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
-              batch.router, stream.router):
+              batch.router, stream.router, map_router.router):
         app.include_router(r)
     viewer = None
     if with_viewer:

@@ -127,7 +127,9 @@ async def _refuse(scope: Scope, receive: Receive, send: Send, status: int, detai
     body = orjson.dumps({"detail": detail, "field": field})
     head = {"status": status, "headers": [(b"content-type", b"application/json"),
                                            (b"content-length", str(len(body)).encode()),
-                                           (b"x-content-type-options", b"nosniff")]}
+                                           (b"x-content-type-options", b"nosniff"),
+                                           (b"content-security-policy",
+                                            b"default-src 'none'; frame-ancestors 'none'")]}
     if scope["type"] == "http":
         await send({"type": "http.response.start", **head})
         await send({"type": "http.response.body", "body": body})
@@ -151,7 +153,8 @@ def script_hash(text: str | bytes) -> str:
 
 
 def csp(host: str, *, scripts: Iterable[str] = (), styles: Iterable[str] = (),
-        inline_styles: bool = False, wasm: bool = False) -> str:
+        inline_styles: bool = False, wasm: bool = False, connect: Iterable[str] = (),
+        eval_: bool = False) -> str:
     """The policy of every page: everything from this origin only; websockets to this origin
     only (``host`` is the allow-listed Host of the request); no plugins, no framing by others.
     ``scripts``/``styles`` add hashes of a page's inline elements; ``inline_styles`` allows
@@ -159,8 +162,11 @@ def csp(host: str, *, scripts: Iterable[str] = (), styles: Iterable[str] = (),
     script_src = " ".join(["'self'", *scripts])
     if wasm:
         script_src += " 'wasm-unsafe-eval'"
+    if eval_:
+        script_src += " 'unsafe-eval'"
     style_src = " ".join(["'self'", *(["'unsafe-inline'"] if inline_styles else list(styles))])
     ws = f" ws://{host} wss://{host}" if host else ""
+    ws += "".join(f" {c}" for c in connect)
     return "; ".join([
         "default-src 'self'",
         f"script-src {script_src}",

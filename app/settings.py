@@ -17,6 +17,8 @@ class Settings(BaseSettings):
     max_samples: int = Field(200_001, ge=2, le=1_000_001, description="most samples in one run")
     max_body_bytes: int = Field(1 << 20, ge=1024, description="largest request body [bytes]")
     max_sweep_runs: int = Field(10_000, ge=1, description="most runs in one batch job")
+    max_map_samples: int = Field(20_000_000, ge=1, description="most samples in one pole map")
+    max_running_maps: int = Field(2, ge=1, description="pole maps computed at once")
     max_running_jobs: int = Field(2, ge=1, description="batch jobs running at once")
     max_stored_jobs: int = Field(32, ge=1, description="batch jobs kept (running or finished)")
     job_ttl: float = Field(900.0, gt=0, description="how long finished job results are kept [s]")
@@ -66,8 +68,12 @@ class Settings(BaseSettings):
     max_answer_bytes: int = Field(
         256 << 20, ge=1 << 20,
         description="result arrays held by answers being sent, all clients (503 beyond) [bytes]")
-    run_budget: float = Field(
-        2.0, gt=0, le=600,
-        description="CPU time one run may take before it stops as aborted [s]")
+    run_seconds: float = Field(
+        5.0, gt=0, le=600,
+        description="wall time one simulation may take before it stops as aborted [s]")
+    run_work_base: float = Field(
+        2e4, gt=0, description="plant work (friction events, sub-steps) a run may spend at once")
+    run_work_per_sample: float = Field(
+        10.0, gt=0, description="plant work a run may spend per sample on average")
     shutdown_grace: float = Field(5.0, gt=0, le=60,
                                   description="how long open connections get to finish on SIGTERM [s]")

@@ -30,6 +30,7 @@ from pydantic import ValidationError
 
 from flexarm_core import Scenario, ScenarioError, batch_metrics, simulate
 
+from .cancel import budget_of, run_simulation
 from .errors import validation_payload
 from .payloads import dumps, encode_stream, result_csv, result_payload
 from .schemas import ScenarioModel, to_scenario
@@ -98,19 +99,26 @@ def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str) -> StreamRun 
     sc = parse_scenario(raw, _settings)
     if isinstance(sc, StreamError):
         return sc
-    r, frames = encode_stream(sc, run_id, chunk, fmt)
+    r, frames = encode_stream(sc, run_id, chunk, None, budget_of(_settings), _settings.run_seconds,
+                              fmt=fmt)
     return StreamRun(frames, fmt == "binary", r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
                      r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length)
 
 
+def _run(sc: Scenario) -> Any:
+    """One run under the server's work and time budgets (app/cancel.py)."""
+    assert _settings is not None, "runs in a SimPool worker"
+    return run_simulation(sc, None, budget=budget_of(_settings), seconds=_settings.run_seconds)
+
+
 def simulate_json(sc: Scenario) -> bytes:
     """POST /simulate's JSON body."""
-    return dumps(result_payload(simulate(sc)))
+    return dumps(result_payload(_run(sc)))
 
 
 def simulate_csv(sc: Scenario) -> bytes:
     """POST /simulate's CSV body."""
-    return result_csv(simulate(sc)).encode()
+    return result_csv(_run(sc)).encode()
 
 
 def metrics_chunk(scenarios: list[Scenario]) -> list[dict[str, Any]]:
@@ -127,7 +135,7 @@ def _init(settings: Settings) -> None:
     # warm the compiled kernels and the design path: the first run of a class pays nothing
     simulate(Scenario())
     batch_metrics([Scenario()])
-    encode_stream(Scenario(), "warm", settings.stream_chunk, "binary")
+    encode_stream(Scenario(), "warm", settings.stream_chunk, fmt="binary")
 
 
 def _exit_with(parent: int) -> None:

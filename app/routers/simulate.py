@@ -16,7 +16,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
 from ..answers import StreamedAnswer
-from ..cancel import run_simulation
+from ..cancel import budget_of, run_simulation
 from ..errors import ApiError, responses
 from ..payloads import result_csv_pieces, result_json_pieces
 from ..schemas import ScenarioModel, SimulationAnswer
@@ -69,12 +69,14 @@ async def simulate(
         if size <= WHOLE_IN_WORKER:
             # a class-sized run: simulated and encoded in a worker process (app/workers.py), on
             # any core; the GIL would serialise the encoding in threads. The answer is one piece.
-            # A client that hangs up does not stop it: it is short, and bounded by the budget.
+            # A client that hangs up does not stop it: it is short, and bounded by the budgets.
             fn = simulate_csv if want_csv else simulate_json
             pieces = iter([await st.procs.run(fn, sc)])
         else:
             token = st.tokens.new()
-            work = asyncio.ensure_future(off_loop(request, run_simulation, sc, token))
+            budget = budget_of(settings)
+            work = asyncio.ensure_future(off_loop(
+                request, lambda: run_simulation(sc, token, budget=budget, seconds=settings.run_seconds)))
             try:
                 result = await asyncio.shield(work)
             except asyncio.CancelledError:  # the client went away: stop the run too

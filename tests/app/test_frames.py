@@ -40,8 +40,8 @@ def test_header_layout_is_the_documented_one():
 
 def test_binary_chunks_equal_json_chunks_and_the_library_arrays_exactly():
     ref = simulate(NOISY)
-    _, jf = encode_stream(NOISY, "r1", 100, "json")
-    _, bf = encode_stream(NOISY, "r1", 100, "binary")
+    _, jf = encode_stream(NOISY, "r1", 100, fmt="json")
+    _, bf = encode_stream(NOISY, "r1", 100, fmt="binary")
     assert len(jf) == len(bf) == 2 + 7  # started, 601 samples in chunks of 100, done
     started_j, started_b = orjson.loads(jf[0]), orjson.loads(bf[0])
     assert started_b["format"] == "binary" and started_b["signals"] == list(SIGNALS)
@@ -81,8 +81,8 @@ def test_malformed_frames_are_refused_by_name(mangle, word):
 
 def fixture_content() -> str:
     """Frames from the Python encoder, each with the JSON chunk it must decode to."""
-    _, jf = encode_stream(SHORT, "fx-1", 60, "json")
-    _, bf = encode_stream(SHORT, "fx-1", 60, "binary")
+    _, jf = encode_stream(SHORT, "fx-1", 60, fmt="json")
+    _, bf = encode_stream(SHORT, "fx-1", 60, fmt="binary")
     cases = [{"binary": base64.b64encode(b).decode(), "json": orjson.loads(j)}
              for j, b in zip(jf[1:-1], bf[1:-1], strict=True)]
     odd = np.array([[0.0, 0.002], [np.nan, -np.inf], [-0.0, 1e-300]])

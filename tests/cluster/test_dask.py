@@ -124,7 +124,7 @@ def test_cancel_withdraws_the_jobs_tasks(dask_cluster):
 
 
 def test_the_server_runs_batch_jobs_on_the_cluster(dask_cluster):
-    from tests.conftest import live_server
+    from tests.support.servers import live_server
 
     body = {"base": {"duration": 1.0},
             "sweep": {"plant.tip_mass": [0.02 + i * 1e-4 for i in range(3000)]}}
