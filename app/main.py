@@ -18,6 +18,7 @@ from flexarm_core import Scenario, __version__, batch_metrics, simulate
 from . import docs, errors, lab
 from .answers import AnswerBudget
 from .cancel import Tokens, budget_of, run_metrics
+from .cluster import DaskBatch
 from .jobs import JobManager
 from .limits import BodyLimit, ClientGate, ClientIdentity, ClientSlots
 from .routers import batch, design, frontend, health, scenarios, stream
@@ -26,6 +27,8 @@ from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .security import HostAllowList, SecurityHeaders
 from .settings import Settings
+from .sweepcache import SharedSweeps
+from .workers import SimPool
 
 log = logging.getLogger("flexarm")
 
@@ -46,13 +49,24 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         simulate(Scenario())
         batch_metrics([Scenario()])
         app.state.pool = ThreadPoolExecutor(settings.simulate_workers, thread_name_prefix="flexarm-sim")
+        # streams' and /simulate's CPU work on every core (app/workers.py), warm before serving
+        app.state.procs = SimPool(settings)
+        await asyncio.to_thread(app.state.procs.start)
         app.state.tokens = Tokens()
+        # FLEXARM_DASK_SCHEDULER: batch chunks on that Dask cluster (app/cluster.py), else here
+        app.state.cluster = (DaskBatch(settings.dask_scheduler, settings.dask_chunk)
+                             if settings.dask_scheduler else None)
+        batch_on: dict[str, Any] = (
+            {"run": lambda scs, token: run_metrics(scs, token, budget=budget_of(settings))}
+            if app.state.cluster is None else {"run": app.state.cluster.chunk_runner(),
+                                     "max_chunk": 8 * settings.dask_chunk,
+                                     "min_chunk": settings.dask_chunk})
         app.state.jobs = JobManager(
             settings.max_running_jobs, max_active=settings.max_active_jobs,
             per_client=settings.max_jobs_per_client, max_stored=settings.max_stored_jobs,
             per_client_stored=settings.max_stored_jobs_per_client,
-            max_stored_runs=settings.max_stored_runs, ttl=settings.job_ttl,
-            run=lambda scs, token: run_metrics(scs, token, budget=budget_of(settings)))
+            max_stored_runs=settings.max_stored_runs, ttl=settings.job_ttl, **batch_on)
+        app.state.sweeps = SharedSweeps(settings.max_stored_jobs)  # identical sweeps, one job
         app.state.gate = ClientGate(settings.simulations_per_client,
                                     settings.max_requests_per_client - settings.simulations_per_client)
         app.state.answers = AnswerBudget(settings.max_answer_bytes)
@@ -76,6 +90,9 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
             app.state.jobs.shutdown(timeout=2.0)
             app.state.pool.shutdown(wait=False, cancel_futures=True)
             app.state.lab.close()
+            app.state.procs.shutdown()
+            if app.state.cluster is not None:
+                app.state.cluster.close()
 
     app = FastAPI(title="flexarm", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan, docs_url=None, redoc_url=None,

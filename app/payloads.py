@@ -28,6 +28,8 @@ from flexarm_core import (
     sampled_poles_fast,
 )
 
+from .frames import run_frames
+
 _JSON_OPTS = orjson.OPT_SERIALIZE_NUMPY
 
 
@@ -162,22 +164,28 @@ def _num(v: float) -> str:
     return repr(float(v)) if np.isfinite(v) else ""
 
 
-def encode_stream(sc: Scenario, run_id: str, chunk: int, cancel: Any = None, budget: Any = None,
-                  seconds: float | None = None) -> tuple[SimulationResult, list[bytes]]:
-    """Simulate and pre-encode every frame of a stream (runs in a worker thread, so the event
-    loop only sends bytes); ``cancel`` (an app.cancel.CancelToken), the work ``budget`` and the
-    time limit ``seconds`` stop the run early (see app/cancel.py)."""
+def encode_stream(sc: Scenario, run_id: str | int, chunk: int, cancel: Any = None, budget: Any = None,
+                  seconds: float | None = None, *,
+                  fmt: str = "json") -> tuple[SimulationResult, list[bytes]]:
+    """Simulate and pre-encode every frame of a stream (in a worker process, so the event loop
+    only sends bytes); ``cancel`` (an app.cancel.CancelToken), the work ``budget`` and the time
+    limit ``seconds`` stop the run early (see app/cancel.py). ``fmt``: ``json`` chunks (text
+    frames) or ``binary`` chunks (one app.frames binary frame each); started and done are JSON
+    text in both."""
     from .cancel import run_simulation
 
     r = run_simulation(sc, cancel, budget=budget, seconds=seconds)
-    frames = [dumps({"type": "started", "id": run_id, "n": int(r.signals.shape[1]),
-                     "dt": sc.sample_time, "design": design_payload(sc)})]
-    n = r.signals.shape[1]
-    for off in range(0, n, chunk):
-        part: dict[str, Any] = {"type": "chunk", "id": run_id, "offset": off}
-        for i, name in enumerate(SIGNALS):
-            part[name] = r.signals[i, off : off + chunk]
-        frames.append(dumps(part))
+    n = int(r.signals.shape[1])
+    frames = [dumps({"type": "started", "id": run_id, "n": n, "dt": sc.sample_time,
+                     "format": fmt, "signals": list(SIGNALS), "design": design_payload(sc)})]
+    if fmt == "binary":
+        frames.extend(run_frames(run_id, SIGNALS, r.signals, chunk))
+    else:
+        for off in range(0, n, chunk):
+            part: dict[str, Any] = {"type": "chunk", "id": run_id, "offset": off}
+            for i, name in enumerate(SIGNALS):
+                part[name] = r.signals[i, off : off + chunk]
+            frames.append(dumps(part))
     frames.append(dumps({"type": "done", "id": run_id, "metrics": r.metrics}))
     return r, frames
 

@@ -1,10 +1,13 @@
-"""A class of 30: many students dragging sliders at once, each with the 3D view open.
+"""A class of 30 or 100: many students changing parameters at once, each with the 3D view open.
 
 Starts `python -m app serve` on a free loopback port (or uses --url), then for --seconds:
 
 - --clients websocket clients on /api/v1/stream?tab=<id>, each sending a new run every --interval
-  seconds: a slider drag, i.e. a random walk of plant.tip_mass and controller.outer_pole on the
-  dashboard's slider steps (0.001 kg, 0.5 rad/s). Latest wins on the server: a run still in flight
+  seconds. --values arbitrary (the default): plant.tip_mass and controller.outer_pole drawn at
+  full precision within the sliders' ranges, as number boxes and scripts send them (every run a
+  fresh controller design); --values slider: a drag, a random walk on the dashboard's slider steps
+  (0.001 kg, 0.5 rad/s). --format binary (the default, as the dashboard asks) or json chunks.
+  Latest wins on the server: a run still in flight
   when the next one arrives is superseded. Measured: request-to-`done` of the runs that complete,
   the runs superseded (sent, never done), and every error (error frames, malformed or out-of-order
   frames, a done of the wrong id, a dropped socket);
@@ -20,7 +23,12 @@ set is built; with --passes N the class runs N times and the last pass may add <
 The machine's CPU use by other processes meanwhile is reported too: the figures mean little when
 something else is eating the cores.
 
-Usage: python benchmarks/load_class.py [--clients 30 --seconds 30 --interval 0.1 --tabs 30]
+The server's RSS and CPU include its worker processes (app/workers.py). One load generator stands
+in for a class of machines: the server is started with per-client stream and 3D-view limits
+raised to the class size (FLEXARM_MAX_STREAMS_PER_CLIENT, FLEXARM_MAX_BRIDGES_PER_CLIENT).
+
+Usage: python benchmarks/load_class.py [--clients 100 --seconds 30 --interval 0.1 --tabs 30
+       --p95-target 150 --completed-target 0.9 --check]
 tests/lab/test_load.py runs `run_load` in a short form with full frame validation.
 """
 from __future__ import annotations
@@ -62,7 +70,7 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
     try:
         out = await run_load(base_url, clients=args.clients, seconds=args.seconds,
                              interval=args.interval, tabs=args.tabs, seed=args.seed,
-                             validate=args.validate)
+                             validate=args.validate, values=args.values, fmt=args.format)
     finally:
         sampler.cancel()
     wall = time.perf_counter() - t0
@@ -89,7 +97,7 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
         for k in range(1, args.passes):
             o = await run_load(base_url, clients=args.clients, seconds=args.seconds,
                                interval=args.interval, tabs=args.tabs, seed=args.seed + k,
-                               tab_seed=args.seed)
+                               tab_seed=args.seed, values=args.values, fmt=args.format)
             again.append({"errors": o["errors"], "p95_ms": o["request_to_done_ms"]["p95"],
                           "completed": o["runs"]["completed"], "rss_mib_after": rss_mib(pid)})
             out["errors"] += o["errors"]
@@ -126,7 +134,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--passes", type=int, default=1, help="run the class this many times (memory check)")
     ap.add_argument("--validate", action="store_true", help="parse and check every frame")
     ap.add_argument("--url", help="use a running server instead of starting one (no RSS/CPU figures)")
-    ap.add_argument("--p95-target", type=float, default=250.0, help="p95 request-to-done target [ms]")
+    ap.add_argument("--values", choices=("arbitrary", "slider"), default="arbitrary",
+                    help="parameter values: arbitrary floats (number boxes, scripts) or slider steps")
+    ap.add_argument("--format", choices=("binary", "json"), default="binary",
+                    help="chunk frames asked for (the dashboard asks binary)")
+    ap.add_argument("--p95-target", type=float, default=150.0, help="p95 request-to-done target [ms]")
+    ap.add_argument("--completed-target", type=float, default=0.9,
+                    help="fraction of runs that must complete (not superseded)")
     ap.add_argument("--rss-slack", type=float, default=16.0,
                     help="allowed RSS growth after the warm-up (a third into the load) [MiB]")
     ap.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
@@ -139,7 +153,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.url:
         base_url = args.url.rstrip("/")
     else:
-        srv = ServerProcess()
+        # one load generator is the whole class: its per-client limits are the class size
+        size = str(max(args.clients, args.tabs) + 8)
+        srv = ServerProcess(env={"FLEXARM_MAX_STREAMS_PER_CLIENT": size,
+                                 "FLEXARM_MAX_BRIDGES_PER_CLIENT": size})
         srv.__enter__()
         base_url = srv.url
     try:
@@ -171,10 +188,12 @@ def main(argv: list[str] | None = None) -> int:
             srv_fig["rss_mib_growth"]["per_pass"] = steps
             rss_ok = steps[-1] <= args.rss_slack / 4
     out["config"] = {k: getattr(args, k) for k in ("clients", "seconds", "interval", "tabs", "seed",
-                                                   "passes", "validate")}
+                                                   "passes", "validate", "values", "format")}
     out["targets"] = {"zero_errors": out["errors"] == 0,
                       f"p95_le_{args.p95_target:g}ms": p95 is not None and p95 <= args.p95_target,
-                      "memory_flat": rss_ok}
+                      "memory_flat": rss_ok,
+                      f"completed_ge_{args.completed_target:g}": (
+                          (out["runs"]["completed_fraction"] or 0.0) >= args.completed_target)}
     out["pass"] = all(out["targets"].values())
     print(json.dumps(out, indent=2))
     return 0 if out["pass"] or not args.check else 1
