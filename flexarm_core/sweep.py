@@ -59,6 +59,7 @@ SWEEP_SLOTS: dict[str, int] = {
 _FIELDS = {f"{sec}.{f.name}": f for sec, cls in
            (("controller", ControllerParams), ("plant", PlantParams), ("sensors", SensorParams))
            for f in dataclasses.fields(cls)}
+# the modal plant's fields (SPEC 8) shape its matrices, so they go through Scenario.replace
 assert set(SWEEP_SLOTS) <= set(_FIELDS)
 
 
@@ -123,14 +124,16 @@ def sweep_metrics(
     R = lengths.pop()
     if R == 0:
         raise ScenarioError("columns", "needs at least one value")
-    modal = needs_modal(base)
+    # a modal plant's matrices depend on every plant field: on a modal arm (or when a modal
+    # field is swept) plant fields go through Scenario.replace, the others still straight in
+    modal = needs_modal(base) or any(k.startswith("plant.") and k not in SWEEP_SLOTS
+                                     for k in columns)
     fast = {k: v for k, v in columns.items()
             if k in SWEEP_SLOTS and not (modal and k.startswith("plant."))}
     slow = {k: v for k, v in columns.items() if k not in fast}
     if slow:
         scs = [base.replace(**{k: v[i] for k, v in slow.items()}) for i in range(R)]
         packs = [pack(sc, budget) for sc in scs]
-        plants = [pack_plant(sc) for sc in scs]
         P = np.stack([pk[0] for pk in packs])
         nm = max(pk[1].shape[0] for pk in packs)
         MV = np.zeros((R, nm, 4))
@@ -139,6 +142,7 @@ def sweep_metrics(
             MV[i, : pk[1].shape[0]] = pk[1]
             NMV[i] = pk[1].shape[0]
         NS = np.array([sc.n_samples for sc in scs], dtype=np.int64)
+        plants = [pack_plant(sc) for sc in scs]
     else:
         P0, mv0 = pack(base, budget)
         P = np.tile(P0, (R, 1))

@@ -58,3 +58,16 @@ def test_a_modal_base_sweeps_plant_fields_through_its_own_matrices():
     scs = [base.replace(**{k: v[i] for k, v in cols.items()}) for i in range(2)]
     assert res.rows() == batch_metrics(scs)
     assert res.rows()[0] != res.rows()[1]
+
+
+def test_a_sweep_over_a_modal_arm_equals_its_scenarios_run_one_by_one():
+    # the modal plant's matrices depend on every plant field: such cells go through replace()
+    from flexarm_core import Scenario, batch_metrics, sweep_metrics
+
+    base = Scenario().replace(**{"plant.beam_mass": 0.0095, "plant.modes": 3,
+                                 "plant.damping_ratio": 0.01})
+    cols = {"controller.outer_pole": [8.0, 12.0, 16.0], "plant.beam_mass": [0.005, 0.0095, 0.01]}
+    grid = sweep_metrics(base, cols)
+    ref = batch_metrics([base.replace(**{k: v[i] for k, v in cols.items()}) for i in range(3)])
+    assert grid.rows() == ref
+    assert len({r["rms_error"] for r in ref}) == 3  # the beam mass really changed the runs
