@@ -53,13 +53,15 @@ def _provenance(k: ControllerConstants, prefix: str) -> str:
         f"Reference:   {len(k.moves)} move{'s' if len(k.moves) != 1 else ''} of the tip "
         "(rest to rest, 9th-degree polynomial):",
     ]
-    for frm, to, start, dur in k.moves[:MAX_LISTED_MOVES]:
+    if not k.scenario["reference"]["moves"]:
+        lines[-1] = "Reference:   no move: the tip held at its initial angle (as a move of zero size)"
+    for frm, to, start, dur in k.moves[:MAX_LISTED_MOVES] if k.scenario["reference"]["moves"] else ():
         lines.append(f"             {_g(frm, 6)} -> {_g(to, 6)} rad, from t = {_g(start, 6)} s "
                      f"for {_g(dur, 6)} s")
     if len(k.moves) > MAX_LISTED_MOVES:
         lines.append(f"             ... and {len(k.moves) - MAX_LISTED_MOVES} more (all in the "
                      "move tables)")
-    lines.append("The true tip mass, friction and sensor models of the scenario are the "
+    lines.append("The true tip mass, beam, friction, loads and sensor models of the scenario are the "
                  "simulation's, not the controller's.")
     return "".join(f"{prefix}{line}".rstrip() + "\n" for line in lines)
 

@@ -53,6 +53,18 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "reference": {"moves": [{"to": 2.5, "start": 0.1, "duration": 0.4},
                                 {"to": 1.0, "start": 1.0, "duration": 0.3}]},
         "sample_time": 0.004, "duration": 3.0},
+    # the truer arm of SPEC 8 (beam mass, three modes, damping) with loads, and a reference
+    # with no move (a hold at 0): the controller sees it all only through its two sensors
+    "modal_beam_loads": {
+        "controller": {"outer_pole": 8, "inner_pole": 40},
+        "plant": {"beam_mass": 0.01, "modes": 2, "damping_ratio": 0.02},
+        "disturbances": [{"kind": "tip_torque", "start": 1.8, "stop": 2.2, "value": 0.02},
+                         {"kind": "tip_impulse", "start": 2.5, "value": 0.002}],
+        "duration": 3.0},
+    "hold_no_move_hub_load": {
+        "reference": {"moves": []},
+        "disturbances": [{"kind": "hub_torque", "start": 0.3, "stop": 0.9, "value": 0.05}],
+        "sensors": {"torque_noise": 0.001, "seed": 4}, "duration": 1.5},
     "euler_perfect_sensors_no_friction": {
         "controller": {"discretization": "euler", "inner_pole": 80},
         "plant": {"coulomb_friction": 0.0, "tip_mass": 0.02},
