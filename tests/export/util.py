@@ -65,6 +65,11 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "reference": {"moves": []},
         "disturbances": [{"kind": "hub_torque", "start": 0.3, "stop": 0.9, "value": 0.05}],
         "sensors": {"torque_noise": 0.001, "seed": 4}, "duration": 1.5},
+    # as many moves as a scenario may hold (64): the tables and their wrapping
+    "max_moves": {
+        "reference": {"moves": [{"to": 0.05 * (-1) ** i, "start": 0.05 + 0.05 * i, "duration": 0.045}
+                                for i in range(64)]},
+        "controller": {"anti_windup": True}, "duration": 3.5, "sample_time": 0.001},
     "euler_perfect_sensors_no_friction": {
         "controller": {"discretization": "euler", "inner_pole": 80},
         "plant": {"coulomb_friction": 0.0, "tip_mass": 0.02},
