@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 from flexarm_core import (
     MAP_MAX_PER_AXIS,
     MAP_METRICS,
+    SIGNALS,
     ControllerParams,
     Move,
     PlantParams,
@@ -137,6 +138,8 @@ class Health(BaseModel):
     viewer: dict[str, Any]
     jobs: int
     streams: int
+    requests: int = Field(0, description="simulations in flight (running or waiting their turn)")
+    answers_bytes: int = Field(0, description="result bytes held by answers being sent")
 
 
 def to_scenario(model: BaseModel) -> Scenario:
@@ -192,3 +195,11 @@ class MetricCatalogue(BaseModel):
     metrics: list[MetricInfo]
     model_deflection_limit: float = Field(..., description="bound of model_valid on "
                                           "|theta_m - theta_t| [rad]")
+SimulationAnswer = create_model(
+    "SimulationAnswer",
+    __doc__="One run: every signal of SPEC 4, one sample per control period (null where a "
+            "diverged run has no finite value), and the metrics.",
+    **{name: (list[float | None], Field(..., description=f"{name} per sample"))  # type: ignore[call-overload]
+       for name in SIGNALS},
+    metrics=(dict[str, Any], Field(..., description="metrics of the run (SPEC 4)")),
+)

@@ -22,11 +22,14 @@ from .analysis import (
     sampled_poles,
     sampled_poles_fast,
 )
+from .beam import MAX_MODES, ModalBeam, clamped_frequencies, free_frequencies, modal_beam, modal_beam_shape
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
 from .discretize import discretize_inner, discretize_outer
+from .disturbances import DISTURBANCE_KINDS, MAX_DISTURBANCES, Disturbance
 from .export import EXPORT_LANGUAGES, ControllerExport, export_controller
 from .fields import ScenarioError
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
+from .modal_analysis import free_oscillation_peaks, periodogram_peaks, plant_frequencies
 from .params import DISCRETIZATIONS, ControllerParams, PlantParams, SensorParams
 from .polemap import (
     MAP_MAX_CELLS,
@@ -56,16 +59,20 @@ from .simulator import (
     simulate_batch,
     simulate_open_loop,
 )
+from .sweep import SWEEP_SLOTS, SweepResult, sweep_metrics
 
 __all__ = [
     "DESIGN_LOOPS",
     "DESIGN_VIEW_NOTE",
     "DISCRETIZATIONS",
+    "DISTURBANCE_KINDS",
     "EXPORT_LANGUAGES",
     "MAP_MAX_CELLS",
     "MAP_MAX_PER_AXIS",
     "MAP_METRICS",
+    "MAX_DISTURBANCES",
     "MAX_DURATION",
+    "MAX_MODES",
     "MAX_MOVES",
     "MAX_SAMPLES",
     "METRICS",
@@ -73,16 +80,19 @@ __all__ = [
     "METRIC_UNITS",
     "MODEL_DEFLECTION_LIMIT",
     "SIGNALS",
+    "SWEEP_SLOTS",
     "ActuatorLoop",
     "Bode",
     "CancelToken",
     "ClosedLoopPoles",
     "ControllerExport",
     "ControllerParams",
+    "Disturbance",
     "GPIDesign",
     "LoopAnalysis",
     "LoopMargins",
     "MapAxis",
+    "ModalBeam",
     "Move",
     "Nyquist",
     "PlantParams",
@@ -93,6 +103,7 @@ __all__ = [
     "ScenarioError",
     "SensorParams",
     "SimulationResult",
+    "SweepResult",
     "WorkBudget",
     "actuator_loop",
     "actuator_margins",
@@ -100,6 +111,7 @@ __all__ = [
     "beam_shape",
     "check_axis",
     "check_metrics",
+    "clamped_frequencies",
     "closed_loop_matrix",
     "computation_delay",
     "design_gpi",
@@ -109,15 +121,21 @@ __all__ = [
     "discretize_outer",
     "estimate_omega0",
     "export_controller",
+    "free_frequencies",
     "free_oscillation",
+    "free_oscillation_peaks",
     "ideal_closed_loops",
     "ideal_poles",
     "inner_gains",
     "loop_analysis",
     "loops_of_design",
     "map_scenarios",
+    "modal_beam",
+    "modal_beam_shape",
     "open_loops",
     "outer_gains",
+    "periodogram_peaks",
+    "plant_frequencies",
     "pole_map",
     "sampled_closed_loop",
     "sampled_plant",
@@ -127,6 +145,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "simulate_open_loop",
+    "sweep_metrics",
 ]
 
 __version__ = "0.1.0"
