@@ -20,7 +20,16 @@ from .discretize import METHOD_CODES
 from .fields import ScenarioError, check_field
 from .params import ControllerParams, PlantParams, SensorParams
 from .scenario import Scenario
-from .simulator import METRICS, CancelToken, WorkBudget, _run_packed, metrics_dict, pack
+from .simulator import (
+    METRICS,
+    CancelToken,
+    WorkBudget,
+    _run_packed,
+    metrics_dict,
+    needs_modal,
+    pack,
+    pack_plant,
+)
 
 K: Any = _kernel
 
@@ -50,7 +59,8 @@ SWEEP_SLOTS: dict[str, int] = {
 _FIELDS = {f"{sec}.{f.name}": f for sec, cls in
            (("controller", ControllerParams), ("plant", PlantParams), ("sensors", SensorParams))
            for f in dataclasses.fields(cls)}
-assert set(SWEEP_SLOTS) == set(_FIELDS)
+# the modal plant's fields (SPEC 8) shape its matrices, so they go through Scenario.replace
+assert set(SWEEP_SLOTS) <= set(_FIELDS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,8 +123,11 @@ def sweep_metrics(
     R = lengths.pop()
     if R == 0:
         raise ScenarioError("columns", "needs at least one value")
-    fast = {k: v for k, v in columns.items() if k in SWEEP_SLOTS}
-    slow = {k: v for k, v in columns.items() if k not in SWEEP_SLOTS}
+    # a modal plant's matrices depend on every plant field: its cells are built as scenarios
+    modal = needs_modal(base) or any(k not in SWEEP_SLOTS for k in columns if k.startswith("plant."))
+    fast = {} if modal else {k: v for k, v in columns.items() if k in SWEEP_SLOTS}
+    slow = dict(columns) if modal else {k: v for k, v in columns.items() if k not in SWEEP_SLOTS}
+    plants = None
     if slow:
         scs = [base.replace(**{k: v[i] for k, v in slow.items()}) for i in range(R)]
         packs = [pack(sc, budget) for sc in scs]
@@ -126,6 +139,7 @@ def sweep_metrics(
             MV[i, : pk[1].shape[0]] = pk[1]
             NMV[i] = pk[1].shape[0]
         NS = np.array([sc.n_samples for sc in scs], dtype=np.int64)
+        plants = [pack_plant(sc) for sc in scs]
     else:
         P0, mv0 = pack(base, budget)
         P = np.tile(P0, (R, 1))
@@ -134,7 +148,7 @@ def sweep_metrics(
         NS = np.full(R, base.n_samples, dtype=np.int64)
     for path, vals in fast.items():
         P[:, SWEEP_SLOTS[path]] = _column(path, vals)
-    _, MET, SRAD, _ = _run_packed(P, MV, NMV, NS, False, cancel)
+    _, MET, SRAD, _ = _run_packed(P, MV, NMV, NS, False, cancel, plants)
     values = {name: MET[:, i].copy() for i, name in enumerate(METRICS)}
     aborted = [metrics_dict(MET[i], float(SRAD[i]))["aborted"] if MET[i, K.M_ABORT] else None
                for i in range(R)]

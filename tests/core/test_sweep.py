@@ -47,3 +47,16 @@ def test_unequal_columns_are_refused():
     with pytest.raises(ScenarioError) as e:
         sweep_metrics(Scenario(), {"plant.tip_mass": [0.1, 0.2], "controller.outer_pole": [3.0]})
     assert e.value.field == "columns"
+
+
+def test_a_sweep_over_a_modal_arm_equals_its_scenarios_run_one_by_one():
+    # the modal plant's matrices depend on every plant field: such cells go through replace()
+    from flexarm_core import Scenario, batch_metrics, sweep_metrics
+
+    base = Scenario().replace(**{"plant.beam_mass": 0.0095, "plant.modes": 3,
+                                 "plant.damping_ratio": 0.01})
+    cols = {"controller.outer_pole": [8.0, 12.0, 16.0], "plant.beam_mass": [0.005, 0.0095, 0.01]}
+    grid = sweep_metrics(base, cols)
+    ref = batch_metrics([base.replace(**{k: v[i] for k, v in cols.items()}) for i in range(3)])
+    assert grid.rows() == ref
+    assert len({r["rms_error"] for r in ref}) == 3  # the beam mass really changed the runs

@@ -13,8 +13,10 @@ from typing import Any
 import pytest
 
 from flexarm_core import Scenario, export_controller
+from tests.support.browser import chromium_path, in_ci, launch_chromium
+from tests.support.servers import ROOT, running_server
 
-from ..dashboard.server import STATIC_INDEX, chromium_path, in_ci, launch_chromium, running_server
+STATIC_INDEX = ROOT / "app" / "static" / "index.html"
 
 pytestmark = pytest.mark.browser
 
