@@ -49,7 +49,7 @@ def page(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, str]]:
         errors: list[str] = []
         pg.on("pageerror", lambda e: errors.append(str(e)))
         pg.goto(url + "/", wait_until="load")
-        pg.wait_for_function("window.__flexarm && window.__lastUpdate && window.__lastUpdate.id")
+        pg.wait_for_function("() => window.__flexarm && window.__lastUpdate && window.__lastUpdate.id")
         try:
             yield pg, url
         finally:
@@ -71,8 +71,8 @@ def test_button_downloads_the_current_scenarios_controller(page: Any, lang: str,
     pg, _ = page
     _set_slider(pg, "controller.outer_pole", 15)
     _set_slider(pg, "plant.tip_mass", 0.06)
-    pg.wait_for_function("window.__flexarm.scenario().plant.tip_mass === 0.06")
-    scenario = pg.evaluate("window.__flexarm.scenario()")
+    pg.wait_for_function("() => window.__flexarm.scenario().plant.tip_mass === 0.06")
+    scenario = pg.evaluate("() => window.__flexarm.scenario()")
     assert scenario["controller"]["outer_pole"] == 15
     pg.select_option('select[name="export_lang"]', lang)
     with pg.expect_download(timeout=20_000) as dl:
@@ -93,7 +93,7 @@ def test_a_refused_export_names_the_field(page: Any) -> None:
         post_data=json.dumps({"plant": {"tip_mass": -1}})))
     try:
         pg.click('[data-action="export-controller"]')
-        pg.wait_for_function("!document.querySelector('[data-toast]').hidden")
+        pg.wait_for_function("() => !document.querySelector('[data-toast]').hidden")
         text = pg.inner_text("[data-toast]")
         assert text.startswith("Export failed") and "plant.tip_mass" in text, text
         assert not pg.is_disabled('[data-action="export-controller"]')

@@ -42,7 +42,7 @@ def test_rest_json_and_csv_carry_them_at_full_precision(client: TestClient) -> N
 def test_the_stream_carries_them(client: TestClient) -> None:
     r = simulate(SC)
     got: dict[str, list[float]] = {"theta_m_meas": [], "gamma_meas": []}
-    with client.websocket_connect("/api/v1/stream") as ws:
+    with client.websocket_connect("/api/v1/stream?tab=export-test") as ws:
         ws.send_json({"type": "run", "id": "m", "scenario": SC})
         for _ in range(1000):
             msg = ws.receive_json()
