@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import weakref
+from collections.abc import Iterator
 from typing import Literal
 
 from fastapi import APIRouter, Query, Request
@@ -19,11 +20,15 @@ from ..cancel import budget_of, run_simulation
 from ..errors import ApiError, responses
 from ..payloads import result_csv_pieces, result_json_pieces
 from ..schemas import ScenarioModel, SimulationAnswer
+from ..workers import simulate_csv, simulate_json
 from .common import client_of, off_loop, scenario_from, settings_of
 
 router = APIRouter(prefix="/api/v1", tags=["simulate"])
 
 N_SIGNALS = 9  # arrays of section 4 held by a result (float64 each)
+# results up to this many bytes of arrays (~58k samples) are made whole in a worker process;
+# larger ones are streamed in pieces from a thread, cancellable when the client hangs up
+WHOLE_IN_WORKER = 4 << 20
 
 
 @router.post("/simulate", response_model=SimulationAnswer,
@@ -60,16 +65,24 @@ async def simulate(
                            "server's FLEXARM_MAX_ANSWER_BYTES); try again shortly", None,
                            headers={"retry-after": "5"})
         held["bytes"] = size
-        token = st.tokens.new()
-        budget = budget_of(settings)
-        work = asyncio.ensure_future(off_loop(
-            request, lambda: run_simulation(sc, token, budget=budget, seconds=settings.run_seconds)))
-        try:
-            result = await asyncio.shield(work)
-        except asyncio.CancelledError:  # the client went away: stop the run too
-            token.set()
-            raise
-        pieces = result_csv_pieces(result) if want_csv else result_json_pieces(result)
+        pieces: Iterator[bytes]
+        if size <= WHOLE_IN_WORKER:
+            # a class-sized run: simulated and encoded in a worker process (app/workers.py), on
+            # any core; the GIL would serialise the encoding in threads. The answer is one piece.
+            # A client that hangs up does not stop it: it is short, and bounded by the budgets.
+            fn = simulate_csv if want_csv else simulate_json
+            pieces = iter([await st.procs.run(fn, sc)])
+        else:
+            token = st.tokens.new()
+            budget = budget_of(settings)
+            work = asyncio.ensure_future(off_loop(
+                request, lambda: run_simulation(sc, token, budget=budget, seconds=settings.run_seconds)))
+            try:
+                result = await asyncio.shield(work)
+            except asyncio.CancelledError:  # the client went away: stop the run too
+                token.set()
+                raise
+            pieces = result_csv_pieces(result) if want_csv else result_json_pieces(result)
         headers = {"content-disposition": 'attachment; filename="run.csv"'} if want_csv else None
         # the turn and the bytes are held until the answer is sent: a client that stops reading
         # holds its own share, never another's
