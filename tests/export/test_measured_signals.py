@@ -3,10 +3,14 @@ CSV and the stream, so that any run can be replayed through an exported controll
 
 from __future__ import annotations
 
+import asyncio
 import csv
 import io
+import json
+from typing import Any
 
 import numpy as np
+import websockets
 from fastapi.testclient import TestClient
 
 from flexarm_core import Scenario, simulate
@@ -39,18 +43,26 @@ def test_rest_json_and_csv_carry_them_at_full_precision(client: TestClient) -> N
     np.testing.assert_array_equal([float(x["gamma_meas"]) for x in rows], r.gamma_meas)
 
 
-def test_the_stream_carries_them(client: TestClient) -> None:
+def test_the_stream_carries_them(server: Any) -> None:
+    """The real websocket on a loopback uvicorn, JSON chunks."""
     r = simulate(SC)
-    got: dict[str, list[float]] = {"theta_m_meas": [], "gamma_meas": []}
-    with client.websocket_connect("/api/v1/stream?tab=export-test") as ws:
-        ws.send_json({"type": "run", "id": "m", "scenario": SC})
-        for _ in range(1000):
-            msg = ws.receive_json()
-            if msg["type"] == "chunk":
-                for k in got:
-                    got[k].extend(msg[k])
-            if msg["type"] in ("done", "error"):
-                break
-    assert msg["type"] == "done", msg
+
+    async def go() -> dict[str, list[float]]:
+        got: dict[str, list[float]] = {"theta_m_meas": [], "gamma_meas": []}
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream?tab=export-test") as ws:
+            await ws.send(json.dumps({"type": "run", "id": "m", "scenario": SC, "pace": "fast"}))
+            async with asyncio.timeout(60):
+                while True:
+                    msg = json.loads(await ws.recv())
+                    if msg.get("id") != "m":
+                        continue
+                    if msg["type"] == "chunk":
+                        for k in got:
+                            got[k].extend(msg[k])
+                    if msg["type"] in ("done", "error"):
+                        assert msg["type"] == "done", msg
+                        return got
+
+    got = asyncio.run(go())
     np.testing.assert_array_equal(got["theta_m_meas"], r.theta_m_meas)
     np.testing.assert_array_equal(got["gamma_meas"], r.gamma_meas)
