@@ -24,6 +24,7 @@ from flexarm_core import (
     design_gpi,
     design_margins,
     loops_of_design,
+    plant_frequencies,
     sampled_poles_fast,
     simulate,
 )
@@ -84,6 +85,16 @@ def analysis_payload(la: LoopAnalysis) -> dict[str, Any]:
         "computation_delay": la.computation_delay,
         "sample_time": la.sample_time,
     }
+
+
+def plant_payload(sc: Scenario) -> dict[str, Any]:
+    """/api/v1/analysis ``plant`` (SPEC 8): the true arm's natural frequencies [rad/s], one
+    per mode, with the hub locked and free on its motor, beside the design's omega_0."""
+    pl = sc.plant
+    return {**plant_frequencies(pl), "modes": pl.modes, "beam_mass": pl.beam_mass,
+            "damping_ratio": pl.damping_ratio,
+            "design_omega0": design_gpi(pl, sc.controller, sc.sample_time).omega0,
+            "flexural_rigidity": pl.flexural_rigidity}
 
 
 _VIEW_CACHE: OrderedDict[tuple[float, ...], dict[str, Any]] = OrderedDict()
@@ -147,6 +158,8 @@ def design_payload(sc: Scenario) -> dict[str, Any]:
 def result_payload(r: SimulationResult) -> dict[str, Any]:
     out: dict[str, Any] = {name: r.signals[i] for i, name in enumerate(SIGNALS)}
     out["metrics"] = r.metrics
+    if r.plant_state is not None:  # the truer arm (SPEC 8): q_1..q_N [m], w = sum phi_i q_i
+        out["modal"] = r.modal
     return out
 
 

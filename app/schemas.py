@@ -11,7 +11,9 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 from flexarm_core import (
     MAP_MAX_PER_AXIS,
     MAP_METRICS,
+    MAX_DISTURBANCES,
     ControllerParams,
+    Disturbance,
     Move,
     PlantParams,
     Scenario,
@@ -34,6 +36,8 @@ def _model_from(cls: type, name: str) -> type[BaseModel]:
             typ = bool
         elif isinstance(f.default, int):
             typ = int
+        elif f.default is None:  # an optional number (a disturbance's stop)
+            typ = float | None
         else:
             typ = float
         bounds = {k: meta[k] for k in ("gt", "ge", "lt", "le") if meta.get(k) is not None}
@@ -46,6 +50,7 @@ ControllerModel = _model_from(ControllerParams, "Controller")
 PlantModel = _model_from(PlantParams, "Plant")
 SensorsModel = _model_from(SensorParams, "Sensors")
 MoveModel = _model_from(Move, "Move")
+DisturbanceModel = _model_from(Disturbance, "Disturbance")
 
 
 class ReferenceModel(BaseModel):
@@ -53,7 +58,8 @@ class ReferenceModel(BaseModel):
 
     model_config = _STRICT
     moves: list[MoveModel] = Field(  # type: ignore[valid-type]
-        default_factory=lambda: [MoveModel()], min_length=1, max_length=64
+        default_factory=lambda: [MoveModel()], min_length=0, max_length=64,
+        description="none: the tip held at 0 (e.g. while loads act)",
     )
 
 
@@ -79,6 +85,10 @@ class ScenarioModel(BaseModel):
     sample_time: float = Field(0.002, ge=_top["sample_time"].metadata["ge"],
                                le=_top["sample_time"].metadata["le"],
                                description="control period Ts [s]")
+    disturbances: list[DisturbanceModel] = Field(  # type: ignore[valid-type]
+        default_factory=list, max_length=MAX_DISTURBANCES,
+        description="loads at the tip or on the hub (SPEC 8)",
+    )
 
 
 class BatchRequest(BaseModel):

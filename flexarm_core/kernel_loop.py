@@ -24,7 +24,7 @@ from numba import njit, prange
 from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
 from .kernel_control import design_from_params, gpi_output, gpi_update
 from .kernel_metrics import compute_metrics
-from .kernel_modal import loop_matrices_modal, step_sample, tip_coefficient, unpack
+from .kernel_modal import fast_sample, loop_matrices_modal, step_sample, tip_coefficient, unpack
 from .kernel_plant import _expm_aug, plant_matrices, step_plant
 from .kernel_reference import reference_at
 from .kernel_slots import (
@@ -177,6 +177,9 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     brk = np.empty(2 * dist.shape[0] + 2)
     tipcoef = tip_coefficient(mdm)
     keep_x = XS.shape[0] > 0
+    no_loads = dist.shape[0] == 0
+    B1 = np.empty(nx)
+    B2 = np.empty(nx)
     for k in range(N):
         if k % every == 0 and k > 0 and cancel[T_CANCEL] != 0:
             _stop(out, k, h)
@@ -230,6 +233,9 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
         if k == N - 1:
             break
         if modal:
+            if no_loads and fast_sample(X, mode, u, Esub, nsub, kmot * n, n * Gc, mdm, B1, B2,
+                                        Wm):
+                continue
             mode = step_sample(X, mode, u, t, h, dist, Am, Bcm, Esub, hs, nsub, wmax, mdm,
                                kmot * n, n * Gc, tipcoef, jimp, Wm, brk, work)
         # fast paths (no friction event in this sample); anything else goes to step_plant

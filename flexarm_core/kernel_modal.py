@@ -5,7 +5,7 @@ written as X' = A X + b_hub tau + b_tip T with tau = k n u - n Gc f + tau_hub th
 hub force and T the tip torque. Between events and load edges the inputs are constant, so the
 plant is propagated exactly: by the precomputed augmented exponential over a sample's
 sub-steps (each short against the fastest mode, so that a hub-velocity reversal cannot hide
-inside one), or by the solution's Taylor series in steps of at most 1 / |lambda|_max.
+inside one: at most SUBSTEP_RAD of the fastest mode's phase), or by the solution's Taylor series in steps of at most 1 / |lambda|_max.
 
 Stick-slip, generalised from the one-mode kernel:
 - stuck hub: the modes ring about the clamped hub as independent damped oscillators (closed
@@ -46,10 +46,15 @@ from .kernel_slots import (
     W_PROPAGATIONS,
 )
 
-__all__ = ["MAX_EVENTS_PER_SAMPLE", "expm_aug", "loop_matrices_modal", "step_sample", "unpack"]
+__all__ = ["MAX_EVENTS_PER_SAMPLE", "expm_aug", "fast_sample", "loop_matrices_modal", "step_sample",
+           "unpack"]
 
 MAX_EVENTS_PER_SAMPLE = 16
 MAX_SUBSTEPS = 64  # hub-reversal grid per sample: bounds the work for very stiff high modes
+# a sub-step spans at most this phase [rad] of the fastest mode (a third of its period): the
+# hub velocity, dominated by the slow motion of the heavy hub, cannot dip to zero and back
+# unseen inside one
+SUBSTEP_RAD = 2.0
 # md columns: per-mode data for the stuck hub
 (MD_W, MD_SIG, MD_WD, MD_H, MD_FTIP, MD_DEC, MD_COS, MD_SIN) = range(8)
 N_MD = 8
@@ -300,7 +305,8 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
         detect = check and nGc > 0.0
         # sub-steps: the whole sample's grid when we start at its beginning, else equal
         # pieces of the remainder no longer than it
-        if full and t == 0.0:
+        on_grid = full and t == 0.0
+        if on_grid:
             ns = nsub
             ds = hs
         else:
@@ -309,7 +315,7 @@ def _advance(X, mode, u, th, tt, tau, full, A, Bc, Esub, hs, nsub, wmax, md, kn,
             ds = rem / ns
         crossed = False
         for _j in range(ns):
-            if full and t == 0.0:
+            if on_grid:
                 _apply(Esub, X, tin, tt, xe)
             else:
                 _taylor(A, Bc, X, tin, tt, ds, wmax, xe, t1, t2)
@@ -399,6 +405,50 @@ def _impulse(X, mode, jimp, value):
     if w != 0.0:
         return 1 if w > 0 else -1
     return mode
+
+
+@njit(cache=True, error_model="numpy")
+def fast_sample(X, mode, u, Esub, nsub, kn, nGc, md, B1, B2, ev):
+    """The common sample, with no load and no friction event: the moving hub keeps its
+    velocity's sign on every sub-step, or the stuck hub's ringing cannot reach the breakaway
+    level (the envelope bound). Returns True when it advanced X by the whole sample; False
+    leaves X untouched for `step_sample`. B1, B2: work vectors (nx); ev: (4, N)."""
+    nx = X.size
+    nq = nx // 2
+    nm = nq - 1
+    if mode != 0:
+        tin = kn * u - nGc * mode
+        src = X
+        for j in range(nsub):
+            dst = B1 if j % 2 == 0 else B2
+            _apply(Esub, src, tin, 0.0, dst)
+            if nGc > 0.0 and not (dst[nq] * mode > 0.0):
+                return False
+            src = dst
+        for i in range(nx):
+            X[i] = src[i]
+        return True
+    # stuck: |k n u + sum_i g_i(t)| <= n Gc for all t >= 0 when |k n u| + sum_i |g_i|env <= n Gc
+    R = 0.0
+    for i in range(nm):
+        w, sg, wd, h = md[i, MD_W], md[i, MD_SIG], md[i, MD_WD], md[i, MD_H]
+        e0 = X[1 + i]
+        v0 = X[nq + 1 + i]
+        a0 = -2.0 * sg * v0 - w * w * e0
+        g = h * (2.0 * sg * v0 + w * w * e0)
+        gd = h * (2.0 * sg * a0 + w * w * v0)
+        R += math.hypot(g, (gd + sg * g) / wd)
+    if abs(kn * u) + R > nGc:
+        return False
+    for i in range(nm):
+        w, sg, wd = md[i, MD_W], md[i, MD_SIG], md[i, MD_WD]
+        dec, c, s = md[i, MD_DEC], md[i, MD_COS], md[i, MD_SIN]
+        e0 = X[1 + i]
+        v0 = X[nq + 1 + i]
+        X[1 + i] = dec * (e0 * c + (v0 + sg * e0) / wd * s)
+        X[nq + 1 + i] = dec * (v0 * c - (w * w * e0 + sg * v0) / wd * s)
+    X[nq] = 0.0
+    return True
 
 
 @njit(cache=True, error_model="numpy")

@@ -36,7 +36,7 @@ class ModalPlant:
     Esub : ndarray
         The same over one sub-step hs = h / nsub.
     hs : float
-        Sub-step [s], at most 1 / |lambda|_max (the hub-reversal grid).
+        Sub-step [s], at most SUBSTEP_RAD / |lambda|_max (the hub-reversal grid).
     nsub : int
         Sub-steps per sample.
     wmax : float
@@ -91,7 +91,7 @@ def modal_plant(plant: PlantParams, sample_time: float) -> ModalPlant:
     Bc[nq:, 1] = Mi @ b.tip_force_vector()
     wmax = float(np.max(np.abs(np.linalg.eigvals(A))))
     h = sample_time
-    nsub = int(min(_km.MAX_SUBSTEPS, max(1, math.ceil(wmax * h))))
+    nsub = int(min(_km.MAX_SUBSTEPS, max(1, math.ceil(wmax * h / _km.SUBSTEP_RAD - 1e-9))))
     hs = h / nsub
     Eh = KM.expm_aug(A, Bc, h)
     Esub = KM.expm_aug(A, Bc, hs)

@@ -7,7 +7,7 @@ from fastapi.responses import Response
 
 from flexarm_core import loop_analysis
 
-from ..payloads import analysis_payload, design_payload, dumps
+from ..payloads import analysis_payload, design_payload, dumps, plant_payload
 from ..schemas import ScenarioModel
 from .common import off_loop, scenario_from, settings_of
 
@@ -30,10 +30,11 @@ async def analysis(request: Request, scenario: ScenarioModel | None = None) -> R
     crossover, upper and lower gain margins, delay margin, min |1 + L|, stable), the closed-loop
     poles (design vs true sampled loop), Bode data of every loop in the -180 deg convention, the
     actuator loop's Nyquist curve, and the continuous per-loop margins as a labelled design
-    view (``margins.design_view``)."""
+    view (``margins.design_view``); ``plant``: the true arm's clamped and free natural
+    frequencies, one per mode (SPEC 8), beside the design's omega_0."""
     sc = scenario_from(scenario, settings_of(request))
 
     def work() -> bytes:
-        return dumps(analysis_payload(loop_analysis(sc)))
+        return dumps({**analysis_payload(loop_analysis(sc)), "plant": plant_payload(sc)})
 
     return Response(await off_loop(request, work), media_type="application/json")

@@ -15,7 +15,7 @@ import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
-from flexarm_core import ScenarioError
+from flexarm_core import ScenarioError, modal_beam
 
 from ..deps import PoolDep, SettingsDep, ViewerDep
 from ..errors import validation_payload
@@ -145,8 +145,15 @@ class Stream:
             return
         try:
             t, theta_m, theta_t, theta_ref = (a[:n] for a in series)
+            modal = shapes = None
+            if result.plant_state is not None:  # the truer arm: bend it by its modes
+                from ..viewer.scene import BEAM_POINTS
+
+                modal = result.modal[:, :n]
+                shapes = modal_beam(sc.plant).shapes(np.linspace(0.0, sc.plant.length,
+                                                                 BEAM_POINTS))
             viewer.play(self.tab, t, theta_m, theta_t, theta_ref, tip_mass=sc.plant.tip_mass,
-                        length=sc.plant.length)
+                        length=sc.plant.length, modal=modal, shapes=shapes)
         except ValueError as e:
             log.warning("3D view: run not played: %s", e)
 

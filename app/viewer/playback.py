@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .scene import REST_POSE, ClientScene, Pose, make_pose
+from .scene import BEAM_POINTS, REST_POSE, ClientScene, Pose, make_pose
 
 __all__ = ["Run", "Tab", "due", "make_run", "push", "run_pose"]
 
@@ -28,6 +28,7 @@ class Run:
     theta_ref: np.ndarray | None
     tip_mass: float
     length: float
+    deflection: np.ndarray | None = None  # (n, BEAM_POINTS) w(x) [m] of the truer arm (SPEC 8)
 
     @property
     def n(self) -> int:
@@ -37,7 +38,9 @@ class Run:
 
 def run_pose(run: Run, i: int) -> Pose:
     ref = None if run.theta_ref is None else float(run.theta_ref[i])
-    return make_pose(float(run.theta_m[i]), float(run.theta_t[i]), ref, run.tip_mass, run.length)
+    w = None if run.deflection is None else run.deflection[i]
+    return make_pose(float(run.theta_m[i]), float(run.theta_t[i]), ref, run.tip_mass, run.length,
+                     w)
 
 
 @dataclass
@@ -100,9 +103,12 @@ def thin(t: np.ndarray) -> np.ndarray | None:
     return idx
 
 
-def make_run(t: Any, theta_m: Any, theta_t: Any, theta_t_ref: Any, tip_mass: float, length: float) -> Run:
+def make_run(t: Any, theta_m: Any, theta_t: Any, theta_t_ref: Any, tip_mass: float, length: float,
+             modal: Any = None, shapes: Any = None) -> Run:
     """A validated run, thinned if long, in arrays of its own (the caller may reuse its
-    buffers). Raises ValueError naming the bad field."""
+    buffers). modal (N, n) [m] and shapes (N, BEAM_POINTS) [-]: the truer arm's modal
+    coordinates and mode shapes phi_i(x) on the drawn points (SPEC 8), the beam then bent as
+    w = sum_i phi_i q_i. Raises ValueError naming the bad field."""
     t_arr = as_series("t", t, None)
     n = t_arr.shape[0]
     if n > 1 and bool((t_arr[1:] < t_arr[:-1]).any()):
@@ -119,14 +125,32 @@ def make_run(t: Any, theta_m: Any, theta_t: Any, theta_t_ref: Any, tip_mass: flo
         raise ValueError("tip_mass: must be a finite number >= 0")
     if not (math.isfinite(ln) and 0.0 < ln <= 10.0):
         raise ValueError("length: must be in (0, 10] m")
+    defl = None if modal is None else _deflection(modal, shapes, n)
     keep = thin(t_arr)
     if keep is not None:
         t_arr, tm, tt = t_arr[keep], tm[keep], tt[keep]
         tr = None if tr is None else tr[keep]
+        defl = None if defl is None else defl[keep]
     else:  # own copies: the caller may reuse its buffers
         t_arr, tm, tt = t_arr.copy(), tm.copy(), tt.copy()
         tr = None if tr is None else tr.copy()
-    return Run(t_arr, tm, tt, tr, mass, ln)
+    return Run(t_arr, tm, tt, tr, mass, ln, defl)
+
+
+def _deflection(modal: Any, shapes: Any, n: int) -> np.ndarray:
+    """w(x_j, t_k) = sum_i q_i(t_k) phi_i(x_j), (n, BEAM_POINTS)."""
+    try:
+        q = np.asarray(modal, dtype=np.float64)
+        ph = np.asarray(shapes, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError("modal/shapes: not arrays of numbers") from exc
+    if q.ndim != 2 or q.shape[1] != n or q.shape[0] < 1 or q.shape[0] > 4:
+        raise ValueError(f"modal: must be (1..4 modes, {n} samples), got {q.shape}")
+    if ph.shape != (q.shape[0], BEAM_POINTS):
+        raise ValueError(f"shapes: must be ({q.shape[0]}, {BEAM_POINTS}), got {ph.shape}")
+    if not (np.isfinite(q).all() and np.isfinite(ph).all()):
+        raise ValueError("modal: contains NaN or infinity")
+    return q.T @ ph
 
 
 def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[tuple[Run, int, list[ClientScene]]]:

@@ -19,7 +19,8 @@ __all__ = ["REST_POSE", "ClientScene", "Pose", "build_shared_scene", "make_pose"
 _ARM_Z = 0.03  # beam plane above the table top
 _TABLE_SIZE = 1.4
 _HUB_RADIUS = 0.035
-_BEAM_POINTS = 17  # samples of beam_shape sent per frame (a cubic: 17 points are plenty)
+_BEAM_POINTS = 17  # samples of beam_shape sent per frame (a cubic: 17 points are plenty; four
+BEAM_POINTS = _BEAM_POINTS  # modes have at most 3.5 half waves: still 4+ points per half wave)
 _SPLINE_SEGMENTS = 96
 _BEAM_THICKNESS = 0.012
 _REST_TIP_MASS = 0.03
@@ -52,11 +53,18 @@ class Pose:
 
 
 def make_pose(
-    theta_m: float, theta_t: float, theta_ref: float | None, tip_mass: float, length: float
+    theta_m: float, theta_t: float, theta_ref: float | None, tip_mass: float, length: float,
+    deflection: np.ndarray | None = None,
 ) -> Pose:
-    # beam_shape in the hub frame: rotation 0, relative tip angle theta_t - theta_m (exact:
-    # beam_shape is the hub rotation applied to this local shape)
-    local = beam_shape(0.0, theta_t - theta_m, length, _BEAM_POINTS, max_deflection=MODEL_DEFLECTION_LIMIT)
+    """deflection: w(x) [m] at BEAM_POINTS points along the beam from the modal coordinates of
+    the truer arm (SPEC 8); None: the one-mode cubic of SPEC 6 from theta_m - theta_t."""
+    if deflection is not None:
+        local = modal_local(deflection, length)
+    else:
+        # beam_shape in the hub frame: rotation 0, relative tip angle theta_t - theta_m (exact:
+        # beam_shape is the hub rotation applied to this local shape)
+        local = beam_shape(0.0, theta_t - theta_m, length, _BEAM_POINTS,
+                           max_deflection=MODEL_DEFLECTION_LIMIT)
     pts = np.zeros((_BEAM_POINTS, 3), dtype=np.float32)
     pts[:, :2] = local
     return Pose(
@@ -68,6 +76,17 @@ def make_pose(
         tip_radius=tip_display_radius(tip_mass),
         length=length,
     )
+
+
+def modal_local(w: np.ndarray, length: float) -> np.ndarray:
+    """The multi-mode shape in the hub frame, (BEAM_POINTS, 2) [m]: x along the beam, w(x)
+    across it, scaled down to the model's range when the tip angle w(L)/L leaves it (as the
+    cubic is clamped)."""
+    w = np.asarray(w, dtype=np.float64)
+    lim = MODEL_DEFLECTION_LIMIT * length
+    if abs(w[-1]) > lim:
+        w = w * (lim / abs(w[-1]))
+    return np.column_stack([np.linspace(0.0, length, w.shape[0]), w])
 
 
 REST_POSE = make_pose(0.0, 0.0, None, _REST_TIP_MASS, _REST_LENGTH)

@@ -164,16 +164,20 @@ class ArmViewer:
         theta_t_ref: Any = None,
         tip_mass: float = 0.03,
         length: float = 0.5,
+        modal: Any = None,
+        shapes: Any = None,
     ) -> None:
         """Play a run in real time on the arm of ``tab``, replacing any playback of that tab.
 
         Arrays of equal length (t non-decreasing, seconds; angles in rad). Returns at once; the
         playback thread shows, every ~1/30 s, the sample at the wall-clock time elapsed since this
-        call and holds the final one. Raises ValueError naming the bad field.
+        call and holds the final one. modal (N, n) and shapes (N, BEAM_POINTS): the truer arm's
+        modal coordinates [m] and mode shapes on the drawn points, for the multi-mode bend
+        (SPEC 8; None: the one-mode cubic). Raises ValueError naming the bad field.
         """
         if not valid_tab(tab):
             raise ValueError(f"tab: must be {TAB_RULE}")
-        run = make_run(t, theta_m, theta_t, theta_t_ref, tip_mass, length)
+        run = make_run(t, theta_m, theta_t, theta_t_ref, tip_mass, length, modal, shapes)
         with self._lock:
             st = self._tab(tab)
             st.run = run
