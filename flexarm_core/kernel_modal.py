@@ -5,7 +5,9 @@ written as X' = A X + b_hub tau + b_tip T with tau = k n u - n Gc f + tau_hub th
 hub force and T the tip torque. Between events and load edges the inputs are constant, so the
 plant is propagated exactly: by the precomputed augmented exponential over a sample's
 sub-steps (each short against the fastest mode, so that a hub-velocity reversal cannot hide
-inside one: at most SUBSTEP_RAD of the fastest mode's phase), or by the solution's Taylor series in steps of at most 1 / |lambda|_max.
+inside one: at most SUBSTEP_RAD of the fastest mode's phase), or by the solution's Taylor
+series in steps of at most 1 / |lambda|_max. Samples without a load edge or a friction event
+take `fast_sample`.
 
 Stick-slip, generalised from the one-mode kernel:
 - stuck hub: the modes ring about the clamped hub as independent damped oscillators (closed
