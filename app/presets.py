@@ -37,6 +37,28 @@ _PRESETS: list[tuple[str, str, str, dict[str, Any]]] = [
      "follows the voltage actually applied and the largest error falls below one radian. (The "
      "beam bends far past the model's range in both runs: the lesson is windup, not this arm.)",
      {"reference.moves.0.to": 3.0, "reference.moves.0.duration": 0.3}),
+    ("realistic_rod", "A realistic rod: beam mass and three modes",
+     "The paper's 3 mm aluminium rod weighs 9.5 g, not nothing: the true plant gets the beam's "
+     "mass, three flexible modes (clamped at 14.0, 234 and 750 rad/s; see Analysis) and 1 % "
+     "structural damping. The first mode drops from the design's 14.54 rad/s, so the tip "
+     "overshoots by 1.6 % and rings for a while (settle_after_move 0.3 s). The gauges measure "
+     "the root moment, and the tip estimate theta_m - Gamma/c reads mode 2 with the opposite "
+     "sign: at the paper's a = 12 the outer loop passes it at high frequency (gain 3a^2/w0^2 - 1 "
+     "= 1.04) and the loop is unstable (spectral radius 1.19: set a back to 12 and watch). "
+     "Here a = 8 ~ w0/sqrt(3), where that gain vanishes: stable, with a 15 deg phase margin at "
+     "the second mode's crossover near 256 rad/s.",
+     {"plant.beam_mass": 0.0095, "plant.modes": 3, "plant.damping_ratio": 0.01,
+      "controller.outer_pole": 8.0}),
+    ("tip_load", "A load on the tip, then one on the hub",
+     "The arm held at 0 (no move) while 0.01 N m pushes the tip from 1 s to 4 s: the outer loop "
+     "has no integral action, so the tip settles 0.0278 rad off, T / (c (1 + C_o(0))) = 2.78 "
+     "rad per N m with C_o(0) = gamma_0/gamma_2 at the paper's design. From 5 s a 3 N m load on "
+     "the hub shaft (three times what the friction holds) is rejected by the inner loop's "
+     "integral action: the tip moves by under a milliradian and comes back (the undamped "
+     "one-mode beam keeps ringing slightly while the hub sticks).",
+     {"reference.moves": [], "duration": 8.0,
+      "disturbances": [{"kind": "tip_torque", "start": 1.0, "stop": 4.0, "value": 0.01},
+                       {"kind": "hub_torque", "start": 5.0, "stop": None, "value": 3.0}]}),
 ]
 
 

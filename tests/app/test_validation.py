@@ -20,7 +20,7 @@ BAD_BODIES = [
     ({"duration": 60.0, "sample_time": 1e-4}, "sample_time"),
     ({"sample_time": 0.5}, "sample_time"),
     ({"sensors": {"seed": -1}}, "sensors.seed"),
-    ({"reference": {"moves": []}}, "reference.moves"),
+    ({"reference": {"moves": [{}] * 65}}, "reference.moves"),  # (no move at all is allowed)
     (
         {
             "reference": {
