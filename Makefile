@@ -44,6 +44,7 @@ bench: install frontend
 	$(BIN)/python benchmarks/bench_core.py
 	$(BIN)/python benchmarks/bench_api.py
 	$(BIN)/python benchmarks/bench_map.py
+	$(BIN)/python benchmarks/bench_modes.py
 	$(BIN)/python benchmarks/bench_dashboard.py
 	$(BIN)/python benchmarks/load_class.py
 
