@@ -264,6 +264,12 @@ export class AnalysisView {
     const srEl = r.querySelector('[data-analysis="spectral_radius"]');
     srEl.textContent = sr == null ? '—' : sr.toFixed(5);
     srEl.className = sr != null && sr < 1 ? 'ok' : 'bad';
+    // the true arm's modes (SPEC 8) beside the design's omega_0
+    const fr = (v) => (Array.isArray(v) && v.length ? v.map((w) => w.toFixed(2)).join(', ') : '—');
+    r.querySelector('[data-analysis="clamped_frequencies"]').textContent = fr(a.plant?.clamped_frequencies);
+    r.querySelector('[data-analysis="free_frequencies"]').textContent = fr(a.plant?.free_frequencies);
+    const w0 = a.plant?.design_omega0;
+    r.querySelector('[data-analysis="design_omega0"]').textContent = w0 == null ? '—' : w0.toFixed(2);
     // pole table: repeated poles once, with their multiplicity
     const rows = [];
     const add = (kind, list) =>

@@ -5,6 +5,7 @@ import { $ } from './dom.js';
 import { scheduleRun } from './runcontrol.js';
 import { ctx, state } from './state.js';
 import { DEFAULT_SCENARIO, clone, valuesFromScenario } from './scenario.js';
+import { renderDisturbances } from './disturbances.js';
 
 /** @type {Record<string, {row: HTMLElement, range: HTMLInputElement, num: HTMLInputElement, def: import('./controls.js').ControlDef}>} */
 export const ctlEls = {};
@@ -202,5 +203,6 @@ export function applyPreset(name) {
   const md = state.values['controller.design_tip_mass'];
   if (Math.abs(m - md) > 1e-12) state.lockMass = false;
   syncControls();
+  renderDisturbances();
   return true;
 }

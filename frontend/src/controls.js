@@ -30,6 +30,12 @@ export const CONTROL_GROUPS = [
         help: 'Stick-slip friction on the motor shaft' },
       { path: 'plant.voltage_limit', label: 'Voltage limit', unit: 'V', min: 1, max: 30, step: 0.5,
         help: 'Servo-amplifier saturation ±u_max' },
+      { path: 'plant.beam_mass', label: 'Beam mass ρAL', unit: 'kg', min: 0, max: 0.05, step: 0.0005,
+        help: 'Mass of the beam (0: the paper’s massless beam, one mode)' },
+      { path: 'plant.modes', label: 'Flexible modes', unit: '-', min: 1, max: 4, step: 1,
+        help: 'Modes of the true beam (more than one needs a beam mass)' },
+      { path: 'plant.damping_ratio', label: 'Modal damping ζ', unit: '-', min: 0, max: 0.1, step: 0.001,
+        help: 'Structural damping ratio of every flexible mode' },
     ],
   },
   {

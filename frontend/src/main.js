@@ -18,6 +18,7 @@ import { Stream, streamUrl } from './stream.js';
 import { TimePlots } from './plots.js';
 import { api } from './api.js';
 import { applyFieldBounds, applyPreset, buildControls, fillPresets, syncControls } from './controlpanel.js';
+import { buildDisturbances } from './disturbances.js';
 import { buildMetricRows, clearBaseline, pin, showView } from './panels.js';
 import { ctx, run, scenario, state } from './state.js';
 import { exportCsv, exportJson, restoreFromUrl, share, shareUrl } from './sharing.js';
@@ -36,6 +37,7 @@ function setControlValues(values) {
 
 async function boot() {
   buildControls();
+  buildDisturbances();
   buildMetricRows();
   decorateMetricRows();
   ctx.plots = new TimePlots($('#plots'));

@@ -1,6 +1,7 @@
 // The time-domain plots (uPlot): shared cursor (cursor.sync) and shared x zoom, a real-time
 // cursor in step with the 3D view, progressive filling from the stream.
 
+import { drawDisturbanceBands } from './disturbances.js';
 import uPlot from 'uplot';
 import { TIME_PLOTS, plotData } from './plotdata.js';
 import { fmtNum, tickLabel } from './format.js';
@@ -84,6 +85,7 @@ export class TimePlots {
           },
         ],
         draw: [() => this._placeCursor()],
+        drawClear: [(u) => drawDisturbanceBands(u, this._ctx.current?.scenario?.disturbances)],
       },
     };
   }

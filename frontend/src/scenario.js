@@ -6,11 +6,13 @@ export const DEFAULT_SCENARIO = Object.freeze({
   plant: {
     tip_mass: 0.03, coulomb_friction: 0.02, stiffness: 1.585, length: 0.5, motor_inertia: 6.87e-5,
     viscous_friction: 1.041e-3, motor_constant: 0.21, gear_ratio: 50, voltage_limit: 10,
+    beam_mass: 0, modes: 1, damping_ratio: 0,
   },
   sensors: { encoder_resolution: 7e-5, torque_noise: 0, seed: 0 },
   reference: { moves: [{ to: 1.0, start: 0.5, duration: 1.0 }] },
   duration: 3.0,
   sample_time: 0.002,
+  disturbances: [],
 });
 
 export function clone(obj) {
@@ -48,8 +50,11 @@ export function setPath(obj, path, value) {
  */
 export function buildScenario(base, values, { lockMass = false } = {}) {
   const sc = clone(base ?? DEFAULT_SCENARIO);
+  // no move at all (SPEC 8: the arm held while loads act): the move controls do not add one
+  const still = Array.isArray(sc.reference?.moves) && sc.reference.moves.length === 0;
   for (const [path, value] of Object.entries(values)) {
     if (value === undefined || value === null) continue;
+    if (still && path.startsWith('reference.moves.')) continue;
     if (typeof value === 'number' && !Number.isFinite(value)) continue;
     setPath(sc, path, value);
   }
@@ -57,7 +62,7 @@ export function buildScenario(base, values, { lockMass = false } = {}) {
     const m = getPath(sc, 'plant.tip_mass');
     if (m !== undefined) setPath(sc, 'controller.design_tip_mass', m);
   }
-  if (!sc.reference || !Array.isArray(sc.reference.moves) || sc.reference.moves.length === 0) {
+  if (!sc.reference || !Array.isArray(sc.reference.moves)) {
     sc.reference = clone(DEFAULT_SCENARIO.reference);
   }
   return sc;
