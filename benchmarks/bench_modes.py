@@ -54,7 +54,7 @@ def main() -> None:
     full = best({k: (lambda s=s: simulate(s)) for k, s in cases.items()}, repeat)
     kern = best({k: kernel_call(s) for k, s in cases.items()}, repeat)
     print(json.dumps({
-        "what": "3-s paper move (1501 samples), best of %d interleaved runs [ms]" % repeat,
+        "what": f"3-s paper move (1501 samples), best of {repeat} interleaved runs [ms]",
         "simulate_ms": {k: round(v * 1e3, 3) for k, v in full.items()},
         "kernel_ms": {k: round(v * 1e3, 3) for k, v in kern.items()},
         "ratio_simulate_3_modes_to_1": round(full["three_modes"] / full["one_mode"], 2),

@@ -34,7 +34,7 @@ export function renderDisturbances() {
       <button type="button" data-action="remove-disturbance" aria-label="remove this load">×</button>`;
     box.appendChild(row);
   });
-  const add = /** @type {HTMLButtonElement} */ ($('[data-action="add-disturbance"]'));
+  const add = /** @type {HTMLButtonElement} */ (/** @type {unknown} */ ($('[data-action="add-disturbance"]')));
   add.disabled = list.length >= MAX_DISTURBANCES;
 }
 
@@ -68,7 +68,7 @@ export function buildDisturbances() {
     if (btn.dataset.action === 'add-disturbance' && list.length < MAX_DISTURBANCES) {
       list.push({ kind: 'tip_torque', start: 1.0, stop: null, value: 0.01 });
     } else if (btn.dataset.action === 'remove-disturbance') {
-      const row = btn.closest('.dist-row');
+      const row = /** @type {HTMLElement | null} */ (btn.closest('.dist-row'));
       list.splice(Number(row?.dataset.dist), 1);
     } else {
       return;

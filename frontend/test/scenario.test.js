@@ -37,10 +37,16 @@ describe('buildScenario', () => {
   });
 
   it('skips non-finite values and keeps a reference', () => {
-    const sc = buildScenario({ ...clone(DEFAULT_SCENARIO), reference: { moves: [] } }, { 'plant.tip_mass': NaN, 'controller.inner_pole': null });
+    const sc = buildScenario({ ...clone(DEFAULT_SCENARIO), reference: undefined }, { 'plant.tip_mass': NaN, 'controller.inner_pole': null });
     expect(sc.plant.tip_mass).toBe(0.03);
     expect(sc.controller.inner_pole).toBe(110);
     expect(sc.reference.moves.length).toBe(1);
+  });
+
+  it('keeps no move at all (SPEC 8: the arm held while loads act)', () => {
+    const sc = buildScenario({ ...clone(DEFAULT_SCENARIO), reference: { moves: [] } }, { 'reference.moves.0.to': 1, 'plant.tip_mass': 0.05 });
+    expect(sc.reference.moves).toEqual([]);
+    expect(sc.plant.tip_mass).toBe(0.05);
   });
 
   it('keeps extra moves of a preset and edits only the first', () => {
@@ -75,7 +81,8 @@ describe('idealScenario', () => {
 describe('controls', () => {
   it('covers the fields the brief asks for, each once', () => {
     const want = ['controller.outer_pole', 'controller.inner_pole', 'controller.design_tip_mass', 'plant.tip_mass', 'plant.coulomb_friction',
-      'sensors.torque_noise', 'sensors.encoder_resolution', 'reference.moves.0.to', 'reference.moves.0.duration', 'duration', 'sample_time', 'plant.voltage_limit'];
+      'sensors.torque_noise', 'sensors.encoder_resolution', 'reference.moves.0.to', 'reference.moves.0.duration', 'duration', 'sample_time', 'plant.voltage_limit',
+      'plant.beam_mass', 'plant.modes', 'plant.damping_ratio'];
     expect([...NUMERIC_PATHS].sort()).toEqual([...want].sort());
     for (const c of CONTROLS) {
       expect(c.min).toBeLessThan(c.max);
