@@ -1,4 +1,4 @@
-"""`flexarm` (also `python -m app`): serve, simulate, batch, design."""
+"""`flexarm` (also `python -m app`): serve, simulate, batch, design, modes."""
 
 from __future__ import annotations
 
@@ -169,6 +169,43 @@ def design(
     typer.echo(f"(32) u_c* = {1 / d.A:.3e} theta_m*'' + {d.B / d.A:.4g} theta_m*'")
     typer.echo(f"discrete ({d.method}, Ts = {d.sample_time:g} s): "
                f"outer {_dtf(d.outer_d)}; inner {_dtf(d.inner_d)}")
+
+
+@app.command()
+def modes(
+    scenario: Annotated[Path | None, typer.Argument(help="scenario JSON (default: the paper's)")] = None,
+    beam_mass: Annotated[float | None, typer.Option(help="plant.beam_mass [kg]")] = None,
+    n_modes: Annotated[int | None, typer.Option("--modes", help="plant.modes (1..4)")] = None,
+    peaks: Annotated[bool, typer.Option(help="also run the Fig. 4(b) periodogram experiment")] = False,
+) -> None:
+    """The true arm's natural frequencies [rad/s] (SPEC 8): hub locked and hub free, one per
+    mode, beside the design's omega_0; --peaks adds the periodogram's peaks of a free ringing.
+    Loads in a scenario file (``disturbances``) run with `flexarm simulate`."""
+    from flexarm_core import Scenario, ScenarioError, design_gpi, free_oscillation_peaks, \
+        plant_frequencies
+
+    data = _load(scenario) if scenario is not None else {}
+    if not isinstance(data, dict):
+        _fail("scenario: must be an object")
+    changes: dict[str, Any] = {}
+    if beam_mass is not None:
+        changes["plant.beam_mass"] = beam_mass
+    if n_modes is not None:
+        changes["plant.modes"] = n_modes
+    try:
+        sc = Scenario.from_dict(data)
+        sc = sc.replace(**changes) if changes else sc
+    except ScenarioError as e:
+        _fail(str(e))
+    f = plant_frequencies(sc.plant)
+    w0 = design_gpi(sc.plant, sc.controller, sc.sample_time).omega0
+    typer.echo(f"design omega0       {w0:10.3f} rad/s")
+    typer.echo("mode   clamped [rad/s]   hub free [rad/s]")
+    for i, (c, fr) in enumerate(zip(f["clamped_frequencies"], f["free_frequencies"], strict=True)):
+        typer.echo(f"{i + 1:4d} {c:17.3f} {fr:18.3f}")
+    if peaks:
+        pk = free_oscillation_peaks(sc.plant)
+        typer.echo("periodogram peaks   " + ", ".join(f"{w:.3f}" for w in pk) + " rad/s")
 
 
 def _sgn(v: float) -> str:
