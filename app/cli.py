@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
+import threading
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -57,10 +59,42 @@ def serve(
     settings = Settings(**overrides)
     application = create_app(settings)
     typer.echo(f"flexarm dashboard on http://{settings.host}:{settings.port}", err=True)
-    # one worker: the 3D viewer and the jobs live in this process
-    uvicorn.run(application, host=settings.host, port=settings.port, log_level=log_level,
-                ws_max_size=settings.ws_max_message, ws_per_message_deflate=settings.ws_deflate,
-                timeout_graceful_shutdown=5)
+    # one worker: the 3D viewer and the jobs live in this process. On SIGTERM uvicorn stops
+    # accepting, gives open connections shutdown_grace seconds, then runs the lifespan's
+    # shutdown (which sets every run's cancel token and joins nothing without a bound)
+    config = uvicorn.Config(application, host=settings.host, port=settings.port,
+                            log_level=log_level, ws_max_size=settings.ws_max_message,
+                            ws_per_message_deflate=settings.ws_deflate,
+                            timeout_graceful_shutdown=math.ceil(settings.shutdown_grace))
+    exit_after = settings.shutdown_grace + 4.0
+
+    class Server(uvicorn.Server):
+        def handle_exit(self, sig: int, frame: Any) -> None:
+            _exit_later(sig, exit_after)
+            super().handle_exit(sig, frame)
+
+    Server(config).run()
+
+
+_exit_armed = threading.Event()
+
+
+def _exit_later(sig: int, after: float) -> None:
+    """Exit ``after`` seconds after the first SIGTERM/SIGINT whatever still runs (a run in a
+    worker thread that ignored its cancel token would otherwise hold the interpreter's exit):
+    docker stop and systemd expect a bounded stop. A clean shutdown exits long before."""
+    if _exit_armed.is_set():
+        return
+    _exit_armed.set()
+
+    def bomb() -> None:
+        sys.stderr.write(f"flexarm: still running {after:.0f} s after signal {sig}; exiting now\n")
+        sys.stderr.flush()
+        os._exit(128 + sig)
+
+    t = threading.Timer(after, bomb)
+    t.daemon = True
+    t.start()
 
 
 @app.command()
@@ -92,6 +126,11 @@ def batch(
     sweep: Annotated[Path, typer.Argument(
         help='{"base": {...}, "sweep": {"plant.tip_mass": [..]}, "mode": "grid"}')],
     output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout)")] = None,
+    scheduler: Annotated[str | None, typer.Option(
+        envvar="FLEXARM_DASK_SCHEDULER",
+        help="run on this Dask distributed scheduler, tcp://host:port (its workers need flexarm "
+             "installed) [env FLEXARM_DASK_SCHEDULER; default: this machine]")] = None,
+    chunk: Annotated[int, typer.Option(min=1, help="runs per Dask task (with --scheduler)")] = 2048,
 ) -> None:
     """Run a sweep (grid or zip over field paths) with a progress bar; write one CSV row per run."""
     from flexarm_core import Scenario, ScenarioError, batch_metrics
@@ -112,19 +151,39 @@ def batch(
         _fail("sweep: must map field paths to lists of values")
     try:
         base = Scenario.from_dict(data.get("base") or {})
-        params, scenarios = expand(base, spec, mode, 1_000_000)
+        scenarios = expand(base, spec, mode, 1_000_000)
     except ScenarioError as e:
         _fail(str(e))
-    job = Job(id="cli", mode=mode, sweep=spec, params=params, scenarios=scenarios)
+    job = Job(id="cli", mode=mode, sweep=spec, scenarios=scenarios)
     tty = sys.stderr.isatty()
     with typer.progressbar(length=job.total, label="simulating", file=sys.stderr) as bar:
-        for start in range(0, job.total, CHUNK):
-            mets = batch_metrics(scenarios[start : start + CHUNK])
-            job.results.extend({"params": params[start + i], "metrics": m} for i, m in enumerate(mets))
-            bar.update(len(mets))
+        seen = [0]
+
+        def step(n: int) -> None:
+            bar.update(n)
+            seen[0] += n
             if not tty:  # click draws no bar into a pipe or a log: print the progress as lines
-                done = len(job.results)
-                print(f"simulating {done}/{job.total} ({100 * done // job.total}%)", file=sys.stderr)
+                print(f"simulating {seen[0]}/{job.total} ({100 * seen[0] // job.total}%)",
+                      file=sys.stderr)
+
+        if scheduler:
+            from .cluster import ClusterError, DaskBatch
+
+            typer.echo(f"on the Dask cluster at {scheduler}", err=True)
+            cluster = DaskBatch(scheduler, chunk)
+            try:
+                mets = cluster.run(scenarios, progress=step)
+            except ClusterError as e:
+                _fail(str(e))
+            finally:
+                cluster.close()
+            assert mets is not None  # no cancel here
+            job.add(0, mets)
+        else:
+            for start in range(0, job.total, CHUNK):
+                part = batch_metrics(scenarios[start : start + CHUNK])
+                job.add(start, part)
+                step(len(part))
     text = job.csv()
     if output is None:
         sys.stdout.write(text)
@@ -181,8 +240,7 @@ def modes(
     """The true arm's natural frequencies [rad/s] (SPEC 8): hub locked and hub free, one per
     mode, beside the design's omega_0; --peaks adds the periodogram's peaks of a free ringing.
     Loads in a scenario file (``disturbances``) run with `flexarm simulate`."""
-    from flexarm_core import Scenario, ScenarioError, design_gpi, free_oscillation_peaks, \
-        plant_frequencies
+    from flexarm_core import Scenario, ScenarioError, design_gpi, free_oscillation_peaks, plant_frequencies
 
     data = _load(scenario) if scenario is not None else {}
     if not isinstance(data, dict):
@@ -218,6 +276,11 @@ def _dtf(tf: Any) -> str:
     num = np.atleast_1d(np.squeeze(tf.num[0][0]))
     den = np.atleast_1d(np.squeeze(tf.den[0][0]))
     return f"num {[float(f'{v:.6g}') for v in num]} den {[float(f'{v:.6g}') for v in den]}"
+
+
+from .cli_export import export_command  # noqa: E402  (its own module: independent of the above)
+
+app.command("export")(export_command)
 
 
 def main() -> None:

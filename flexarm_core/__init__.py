@@ -26,6 +26,7 @@ from .beam import MAX_MODES, ModalBeam, clamped_frequencies, free_frequencies, m
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
 from .discretize import discretize_inner, discretize_outer
 from .disturbances import DISTURBANCE_KINDS, MAX_DISTURBANCES, Disturbance
+from .export import EXPORT_LANGUAGES, ControllerExport, export_controller
 from .fields import ScenarioError
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
 from .modal_analysis import free_oscillation_peaks, periodogram_peaks, plant_frequencies
@@ -58,12 +59,14 @@ from .simulator import (
     simulate_batch,
     simulate_open_loop,
 )
+from .sweep import SWEEP_SLOTS, SweepResult, sweep_metrics
 
 __all__ = [
     "DESIGN_LOOPS",
     "DESIGN_VIEW_NOTE",
     "DISCRETIZATIONS",
     "DISTURBANCE_KINDS",
+    "EXPORT_LANGUAGES",
     "MAP_MAX_CELLS",
     "MAP_MAX_PER_AXIS",
     "MAP_METRICS",
@@ -77,10 +80,12 @@ __all__ = [
     "METRIC_UNITS",
     "MODEL_DEFLECTION_LIMIT",
     "SIGNALS",
+    "SWEEP_SLOTS",
     "ActuatorLoop",
     "Bode",
     "CancelToken",
     "ClosedLoopPoles",
+    "ControllerExport",
     "ControllerParams",
     "Disturbance",
     "GPIDesign",
@@ -98,6 +103,7 @@ __all__ = [
     "ScenarioError",
     "SensorParams",
     "SimulationResult",
+    "SweepResult",
     "WorkBudget",
     "actuator_loop",
     "actuator_margins",
@@ -114,6 +120,7 @@ __all__ = [
     "discretize_inner",
     "discretize_outer",
     "estimate_omega0",
+    "export_controller",
     "free_frequencies",
     "free_oscillation",
     "free_oscillation_peaks",
@@ -138,6 +145,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "simulate_open_loop",
+    "sweep_metrics",
 ]
 
 __version__ = "0.1.0"

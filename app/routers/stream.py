@@ -7,25 +7,21 @@ import concurrent.futures
 import contextlib
 import logging
 import uuid
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
-from pydantic import ValidationError
 
-from flexarm_core import ScenarioError, modal_beam
-
-from ..deps import PoolDep, SettingsDep, ViewerDep
-from ..errors import validation_payload
-from ..limits import json_depth_exceeds
+from ..deps import SettingsDep, ViewerDep
+from ..limits import ClientLimitError, json_depth_exceeds
 from ..origin import origin_allowed
-from ..payloads import dumps, encode_stream
-from ..schemas import ScenarioModel, to_scenario
+from ..payloads import dumps
 from ..settings import Settings
 from ..tabs import TAB_RE, TAB_RULE
-from .common import check_limits
+from ..workers import SimPool, StreamError, StreamRun, stream_task
+from .common import client_of
 
 if TYPE_CHECKING:
     from ..viewer import ArmViewer
@@ -38,12 +34,12 @@ MAX_ID = 128
 class Stream:
     """One websocket: receives commands, runs at most one simulation stream at a time."""
 
-    def __init__(self, ws: WebSocket, tab: str, settings: Settings, pool: ThreadPoolExecutor,
+    def __init__(self, ws: WebSocket, tab: str, settings: Settings, procs: SimPool,
                  viewer: ArmViewer | None) -> None:
         self.ws = ws
         self.tab = tab
         self.settings = settings
-        self.pool = pool
+        self.procs = procs  # the worker processes (app/workers.py)
         self.viewer = viewer
         self.task: asyncio.Task[None] | None = None
         self.send_lock = asyncio.Lock()
@@ -53,7 +49,7 @@ class Stream:
         self.receiver: asyncio.Task[Any] | None = None  # the connection's receive loop
         self.dropped = False
 
-    async def send(self, data: bytes) -> None:
+    async def send(self, data: bytes, binary: bool = False) -> None:
         if self.closed:
             return
         async with self.send_lock:
@@ -62,7 +58,10 @@ class Stream:
                 # that runs one loop iteration later, for each of a run's ~18 frames; under a
                 # class of 30 that doubled request-to-done (p95 190 -> 90 ms, load_class.py)
                 async with asyncio.timeout(self.settings.ws_send_timeout):
-                    await self.ws.send_text(data.decode())
+                    if binary:
+                        await self.ws.send_bytes(data)
+                    else:
+                        await self.ws.send_text(data.decode())
             except (TimeoutError, RuntimeError, WebSocketDisconnect, OSError):
                 # a client that does not read (or is gone) is dropped, not buffered for
                 self.closed = True
@@ -91,6 +90,10 @@ class Stream:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await self.task
         self.task = None
+        if self.inflight is not None:
+            # still queued for a worker: withdrawn, it never runs. One already running in a
+            # worker finishes (a stream run takes a few ms; the core's budget bounds the rest).
+            self.inflight.cancel()
 
     async def handle(self, text: str) -> None:
         if len(text) > self.settings.ws_max_message:
@@ -118,8 +121,12 @@ class Stream:
             if pace not in ("fast", "realtime"):
                 await self.error(run_id, f"pace: must be 'fast' or 'realtime', got {pace!r}", "pace")
                 return
+            fmt = msg.get("format", "json")
+            if fmt not in ("json", "binary"):
+                await self.error(run_id, f"format: must be 'json' or 'binary', got {fmt!r}", "format")
+                return
             self.last_id = run_id
-            self.task = asyncio.create_task(self.run(run_id, msg.get("scenario"), pace))
+            self.task = asyncio.create_task(self.run(run_id, msg.get("scenario"), pace, fmt))
         elif kind == "cancel":
             await self.cancel()
             await self.send(dumps({"type": "cancelled", "id": self.last_id}))
@@ -134,67 +141,64 @@ class Stream:
         else:
             await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
 
-    def play(self, viewer: ArmViewer, result: Any, sc: Any) -> None:
-        """The run on this tab's 3D arm. A diverged run ends in NaN (the simulator stops past
-        1e6 rad) and the viewer refuses non-finite samples: play the finite part. The 3D view is
-        a side show: whatever it refuses, the run's frames and its done still go out."""
-        series = (result.t, result.theta_m, result.theta_t, result.theta_t_ref)
+    def play(self, viewer: ArmViewer, run: StreamRun) -> None:
+        """The run on this tab's 3D arm (the viewer is in this process; the worker sent the
+        series). A diverged run ends in NaN (the simulator stops past 1e6 rad) and the viewer
+        refuses non-finite samples: play the finite part. The 3D view is a side show: whatever
+        it refuses, the run's frames and its done still go out."""
+        series = (run.t, run.theta_m, run.theta_t, run.theta_t_ref)
         finite = np.logical_and.reduce([np.isfinite(a) for a in series])
         n = len(finite) if finite.all() else int(np.argmin(finite))
         if n == 0:
             return
         try:
             t, theta_m, theta_t, theta_ref = (a[:n] for a in series)
-            modal = shapes = None
-            if result.plant_state is not None:  # the truer arm: bend it by its modes
-                from ..viewer.scene import BEAM_POINTS
-
-                modal = result.modal[:, :n]
-                shapes = modal_beam(sc.plant).shapes(np.linspace(0.0, sc.plant.length,
-                                                                 BEAM_POINTS))
-            viewer.play(self.tab, t, theta_m, theta_t, theta_ref, tip_mass=sc.plant.tip_mass,
-                        length=sc.plant.length, modal=modal, shapes=shapes)
+            # the truer arm (SPEC 8): bent by its modes
+            modal = None if run.modal is None else run.modal[:, :n]
+            viewer.play(self.tab, t, theta_m, theta_t, theta_ref, tip_mass=run.tip_mass,
+                        length=run.length, modal=modal, shapes=run.shapes)
         except ValueError as e:
             log.warning("3D view: run not played: %s", e)
 
-    async def run(self, run_id: Any, scenario: Any, pace: str) -> None:
+    async def run(self, run_id: Any, scenario: Any, pace: str, fmt: str = "json") -> None:
         try:
-            try:
-                model = ScenarioModel.model_validate(scenario if scenario is not None else {})
-                sc = check_limits(to_scenario(model), self.settings)
-            except ValidationError as e:
-                p = validation_payload(list(e.errors()))
-                fld = "scenario" if p["field"] == "body" else f"scenario.{p['field']}"
-                msg = p["errors"][0]["message"] if p["errors"] else "invalid"
-                await self.error(run_id, f"{fld}: {msg}", fld)
-                return
-            except ScenarioError as e:
-                await self.error(run_id, f"scenario.{e.field}: {e.message}", f"scenario.{e.field}")
-                return
-            # a cancelled run's simulation keeps its worker thread until it returns: wait for
-            # it, so one socket never holds more than one thread of the shared pool
+            # a cancelled run's simulation keeps its worker until it returns (a queued one was
+            # withdrawn by cancel()): wait for it, so one socket never holds more than one
+            # worker of the shared pool
             if self.inflight is not None and not self.inflight.done():
                 with contextlib.suppress(Exception):
                     await asyncio.wrap_future(self.inflight)
-            self.inflight = self.pool.submit(encode_stream, sc, run_id, self.settings.stream_chunk)
-            result, frames = await asyncio.wrap_future(self.inflight)
+            # validation, simulation and encoding all happen in a worker process (app/workers.py)
+            for attempt in (1, 2):
+                self.inflight = self.procs.submit(stream_task, scenario, run_id,
+                                                  self.settings.stream_chunk, fmt)
+                try:
+                    out = await asyncio.wrap_future(self.inflight)
+                    break
+                except BrokenProcessPool:  # a worker died under it: once more on the new pool
+                    if attempt == 2:
+                        raise
+            if isinstance(out, StreamError):
+                await self.error(run_id, out.detail, out.field)
+                return
+            frames = out.frames
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
             if self.viewer is not None:
-                self.play(self.viewer, result, sc)
+                self.play(self.viewer, out)
             t0 = loop.time()
             chunk = self.settings.stream_chunk
-            n = result.signals.shape[1]
+            n = len(out.t)
             for i, frame in enumerate(frames[1:-1]):
                 if pace == "realtime":
                     # send a chunk once the wall clock has reached its last sample
                     last = min((i + 1) * chunk, n) - 1
-                    delay = t0 + float(result.t[last]) - loop.time()
+                    delay = t0 + float(out.t[last]) - loop.time()
                     if delay > 0:
                         await asyncio.sleep(delay)
                 else:
                     await asyncio.sleep(0)  # let a newer run or a cancel in
-                await self.send(frame)
+                await self.send(frame, out.binary)
                 if self.closed:
                     return
             await self.send(frames[-1])
@@ -206,7 +210,7 @@ class Stream:
 
 
 @router.websocket("/api/v1/stream")
-async def stream(ws: WebSocket, settings: SettingsDep, pool: PoolDep, viewer: ViewerDep) -> None:
+async def stream(ws: WebSocket, settings: SettingsDep, viewer: ViewerDep) -> None:
     st = ws.app.state  # the open-streams count, this router's own bookkeeping
     tab = ws.query_params.get("tab") or uuid.uuid4().hex
     if not origin_allowed(ws.headers, settings.cors_origins):
@@ -215,12 +219,22 @@ async def stream(ws: WebSocket, settings: SettingsDep, pool: PoolDep, viewer: Vi
     if not TAB_RE.match(tab):
         await ws.close(code=1008, reason=f"tab: {TAB_RULE}")
         return
-    if st.streams >= settings.max_streams:
-        await ws.close(code=1013, reason="too many streams; try again later")
+    client = client_of(ws)
+    try:
+        st.stream_slots.acquire(client)
+    except ClientLimitError as e:
+        # accepted, then closed with 1013 "try again later" (as the README says): a browser
+        # sees the code and the reason; a refused handshake would only show a failed connect
+        await ws.accept()
+        await ws.close(code=1013, reason=e.detail[:120])
         return
-    await ws.accept()
+    try:
+        await ws.accept()
+    except BaseException:
+        st.stream_slots.release(client)
+        raise
     st.streams += 1
-    s = Stream(ws, tab, settings, pool, viewer)
+    s = Stream(ws, tab, settings, st.procs, viewer)
     s.receiver = asyncio.current_task()
     try:
         while not s.closed:
@@ -247,3 +261,4 @@ async def stream(ws: WebSocket, settings: SettingsDep, pool: PoolDep, viewer: Vi
         s.closed = True
         await s.cancel()
         st.streams -= 1
+        st.stream_slots.release(client)

@@ -3,14 +3,14 @@
 // continuous per-loop margins as a labelled design view, and a robustness sweep over tip mass.
 
 import uPlot from 'uplot';
-import { api, isAbort } from './api.js';
+import { ApiError, api, isAbort } from './api.js';
 import { PoleMap, groupPoles } from './polemap.js';
 import { Heatmap } from './heatmap.js';
 import { NyquistPlot } from './nyquist.js';
 import { loadMetricInfo } from './metrichelp.js';
 import { fmtNum, fmtPole, gmDb, METRIC_DEFS } from './format.js';
 import { COLORS } from './plotdata.js';
-import { linspace, sweepColumns } from './sweep.js';
+import { linspace, submitSweep, sweepColumns, sweepStateText } from './sweep.js';
 
 const LOOPS = [
   { key: 'actuator', label: 'Real loop (actuator)', stroke: '#24292f' },
@@ -355,7 +355,19 @@ export class AnalysisView {
     r.querySelector('[data-action="map"]').disabled = true;
     const t0 = performance.now();
     try {
-      const m = await api('/api/v1/map', { method: 'POST', body, signal: ctl.signal });
+      let m = null;
+      for (let attempt = 0; ; attempt++) {
+        try {
+          m = await api('/api/v1/map', { method: 'POST', body, signal: ctl.signal });
+          break;
+        } catch (e) {
+          // the server computes a few maps at once and asks the rest to retry (429)
+          if (!(e instanceof ApiError && e.status === 429) || attempt >= 20) throw e;
+          st.textContent = 'the server is busy with other maps: retrying…';
+          await new Promise((res) => setTimeout(res, 1000));
+          if (ctl.signal.aborted) return;
+        }
+      }
       if (ctl.signal.aborted) return;
       m.metrics.spectral_radius = m.spectral_radius;
       this.map = { data: m, key: this._mapKey(base) };
@@ -417,7 +429,17 @@ export class AnalysisView {
     const job = { id: null, cancelled: false };
     this.sweepJob = job;
     try {
-      const { id } = await api('/api/v1/batch', { method: 'POST', body: { base, sweep: { 'plant.tip_mass': values }, mode: 'grid' } });
+      // a class opening this view together may meet a busy server: retry, saying so
+      const submitted = await submitSweep((b) => api('/api/v1/batch', { method: 'POST', body: b }),
+        { base, sweep: { 'plant.tip_mass': values }, mode: 'grid' }, {
+          isCancelled: () => job.cancelled,
+          onState: (s) => {
+            msg.dataset.sweepState = s.state;
+            msg.textContent = sweepStateText(s);
+          },
+        });
+      if (!submitted) return;
+      const { id } = submitted;
       job.id = id;
       const t0 = performance.now();
       for (;;) {
@@ -426,7 +448,8 @@ export class AnalysisView {
         if (job.cancelled) return;
         progress.max = st.total || values.length;
         progress.value = st.done ?? 0;
-        msg.textContent = `${st.done ?? 0} / ${st.total ?? values.length} runs`;
+        msg.dataset.sweepState = st.status;
+        msg.textContent = st.status === 'running' && !st.done ? 'queued…' : `${st.done ?? 0} / ${st.total ?? values.length} runs`;
         if (st.status === 'done') {
           this.sweep = { results: st.results, base };
           this._renderSweep();

@@ -1,5 +1,9 @@
 // The run stream (WS /api/v1/stream?tab=...): reconnects, sends the latest run when (re)opened,
-// and lets the page ignore frames of runs it no longer wants (latest wins).
+// and lets the page ignore frames of runs it no longer wants (latest wins). Runs are asked with
+// "format": "binary": chunks arrive as binary frames (src/binframe.js), ~45 % fewer bytes than
+// JSON and no number parsing; started/done/error stay JSON text.
+
+import { decodeChunk } from './binframe.js';
 
 const RUN_FRAMES = new Set(['started', 'chunk', 'done', 'error']);
 
@@ -19,10 +23,12 @@ export function streamUrl(loc, tabId) {
 export class Stream {
   /**
    * @param {string} url
-   * @param {{onMessage?: (msg: any) => void, onStatus?: (state: 'connecting' | 'open' | 'closed') => void}} [handlers]
+   * @param {{onMessage?: (msg: any) => void, onStatus?: (state: 'connecting' | 'open' | 'closed') => void, format?: 'binary' | 'json'}} [handlers]
+   *   format: how run chunks are asked ("binary" frames by default; "json" as scripts get them)
    */
-  constructor(url, { onMessage, onStatus } = {}) {
+  constructor(url, { onMessage, onStatus, format = 'binary' } = {}) {
     this.url = url;
+    this.format = format;
     this.onMessage = onMessage ?? (() => {});
     this.onStatus = onStatus ?? (() => {});
     this.ws = null;
@@ -42,6 +48,7 @@ export class Stream {
     this.onStatus('connecting');
     const ws = new WebSocket(this.url);
     this.ws = ws;
+    ws.binaryType = 'arraybuffer';
     ws.onopen = () => {
       this._delay = 250;
       this.onStatus('open');
@@ -54,7 +61,7 @@ export class Stream {
     ws.onmessage = (ev) => {
       let msg;
       try {
-        msg = JSON.parse(ev.data);
+        msg = typeof ev.data === 'string' ? JSON.parse(ev.data) : decodeChunk(ev.data);
       } catch {
         return;
       }
@@ -75,6 +82,7 @@ export class Stream {
 
   /** Ask for a run (latest wins: a run asked while offline replaces the pending one). */
   run(msg) {
+    if (msg && msg.format === undefined && this.format) msg = { ...msg, format: this.format };
     this.lastRun = msg;
     if (this.open) this.ws.send(JSON.stringify(msg));
     else this.pendingRun = msg;
