@@ -28,7 +28,7 @@ from typing import Any, TypeVar
 import numpy as np
 from pydantic import ValidationError
 
-from flexarm_core import Scenario, ScenarioError, batch_metrics, simulate
+from flexarm_core import Scenario, ScenarioError, batch_metrics, modal_beam, simulate
 
 from .cancel import budget_of, run_simulation
 from .errors import validation_payload
@@ -57,6 +57,9 @@ class StreamRun:
         realtime pace.
     tip_mass, length : float
         Payload [kg] and beam length [m] the 3D arm is drawn with.
+    modal, shapes : ndarray or None
+        The truer arm's modal coordinates (N, n) [m] and its mode shapes on the 3D beam's
+        points (N, BEAM_POINTS) (SPEC 8); None for the paper's one-mode beam.
     """
 
     frames: list[bytes]
@@ -67,6 +70,8 @@ class StreamRun:
     theta_t_ref: np.ndarray
     tip_mass: float
     length: float
+    modal: np.ndarray | None = None
+    shapes: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -101,8 +106,14 @@ def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str) -> StreamRun 
         return sc
     r, frames = encode_stream(sc, run_id, chunk, None, budget_of(_settings), _settings.run_seconds,
                               fmt=fmt)
+    modal = shapes = None
+    if r.plant_state is not None:  # the truer arm: the 3D view bends it by its modes
+        from .viewer.scene import BEAM_POINTS
+
+        modal = r.modal.copy()
+        shapes = modal_beam(sc.plant).shapes(np.linspace(0.0, sc.plant.length, BEAM_POINTS))
     return StreamRun(frames, fmt == "binary", r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
-                     r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length)
+                     r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length, modal, shapes)
 
 
 def _run(sc: Scenario) -> Any:
