@@ -25,13 +25,13 @@ _PRESETS: list[tuple[str, str, str, dict[str, Any]]] = [
     ("aggressive_poles", "Aggressive poles: encoder-driven chatter",
      "a = 40, p = 400 and a fast 0.3 s move: the tip tracks within a fraction of a milliradian, "
      "but the high inner-loop gain turns each encoder step into a voltage jump, and this chatter "
-     "hits the +-10 V limit about a sixth of the time (with a perfect encoder the voltage stays "
+     "hits the ±10 V limit about a sixth of the time (with a perfect encoder the voltage stays "
      "near 6 V and never saturates). The saturation is sensor noise, not windup: anti-windup "
      "does not help here (it makes the error larger). Slower poles or a finer encoder do.",
      {"controller.outer_pole": 40.0, "controller.inner_pole": 400.0,
       "reference.moves.0.duration": 0.3}),
     ("windup", "Integrator windup: a large fast move",
-     "The paper's controller asked for 3 rad in 0.3 s: the move needs far more than +-10 V, the "
+     "The paper's controller asked for 3 rad in 0.3 s: the move needs far more than ±10 V, the "
      "voltage stays clipped most of the time, the inner loop's integrator winds up and the tip "
      "swings out by tens of radians before it comes back. Tick anti-windup: the integrator then "
      "follows the voltage actually applied and the largest error falls below one radian. (The "

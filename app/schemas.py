@@ -192,3 +192,46 @@ class MetricCatalogue(BaseModel):
     metrics: list[MetricInfo]
     model_deflection_limit: float = Field(..., description="bound of model_valid on "
                                           "|theta_m - theta_t| [rad]")
+
+
+class LoopMarginsModel(BaseModel):
+    """Margins of one open loop (SPEC 7 names); null where a margin does not exist."""
+
+    phase_margin_deg: float | None = Field(None, description="smallest over the gain crossovers [deg]")
+    crossover_rad_s: float | None = Field(None, description="gain crossover of that margin [rad/s]")
+    gain_margin_upper: float | None = Field(None, description="gain factor up to instability [-]")
+    gain_margin_lower: float | None = Field(None, description="gain factor (< 1) down to instability [-]")
+    delay_margin_s: float | None = Field(None, description="extra loop delay that destabilises [s]")
+    min_return_difference: float | None = Field(None, description="min |1 + L| [-]")
+    stable: bool
+    gain_crossovers: list[float]
+    phase_crossovers: list[float]
+
+
+class BodeModel(BaseModel):
+    omega: list[float] = Field(..., description="[rad/s]")
+    mag_db: list[float | None] = Field(..., description="20 log10 |L| [dB]; null at an axis pole")
+    phase_deg: list[float | None] = Field(..., description="-180 deg convention [deg]")
+
+
+class NyquistModel(BaseModel):
+    omega: list[float] = Field(..., description="[rad/s]")
+    re: list[float]
+    im: list[float]
+
+
+class AnalysisMargins(BaseModel):
+    actuator: LoopMarginsModel
+    design_view: dict[str, LoopMarginsModel]
+    design_view_note: str
+
+
+class AnalysisResponse(BaseModel):
+    """The real loop's margins (broken at the actuator), poles, Bode, Nyquist, design view."""
+
+    poles: dict[str, Any]
+    margins: AnalysisMargins
+    bode: dict[str, BodeModel]
+    nyquist: dict[str, NyquistModel]
+    computation_delay: int
+    sample_time: float

@@ -8,7 +8,7 @@ from fastapi.responses import Response
 from flexarm_core import loop_analysis
 
 from ..payloads import analysis_payload, design_payload, dumps
-from ..schemas import ScenarioModel
+from ..schemas import AnalysisResponse, ScenarioModel
 from .common import off_loop, scenario_from, settings_of
 
 router = APIRouter(prefix="/api/v1", tags=["design"])
@@ -24,7 +24,7 @@ async def design(request: Request, scenario: ScenarioModel | None = None) -> Res
     return Response(body, media_type="application/json")
 
 
-@router.post("/analysis")
+@router.post("/analysis", responses={200: {"model": AnalysisResponse}})
 async def analysis(request: Request, scenario: ScenarioModel | None = None) -> Response:
     """The real loop's margins, broken at the actuator (``margins.actuator``: phase margin,
     crossover, upper and lower gain margins, delay margin, min |1 + L|, stable), the closed-loop

@@ -55,3 +55,17 @@ def test_every_metric_has_a_definition(client):
     stable = next(m for m in r["metrics"] if m["name"] == "stable")
     assert stable["definition"].startswith("Linearised")
     assert r["model_deflection_limit"] == pytest.approx(0.1)
+
+
+def test_the_responses_match_their_documented_schemas(client):
+    from app.schemas import AnalysisResponse, MapResponse
+
+    AnalysisResponse.model_validate(client.post("/api/v1/analysis", json={}).json())
+    body = {"x": {"path": "controller.outer_pole", "start": 5, "stop": 20, "num": 3},
+            "y": {"path": "controller.inner_pole", "start": 50, "stop": 700, "num": 2},
+            "metrics": ["settle_after_move"]}
+    MapResponse.model_validate(client.post("/api/v1/map", json=body).json())
+    spec = client.get("/openapi.json").json()
+    for path in ("/api/v1/analysis", "/api/v1/map"):
+        ok = spec["paths"][path]["post"]["responses"]["200"]["content"]["application/json"]
+        assert "$ref" in ok["schema"], path
