@@ -16,7 +16,7 @@ from pathlib import Path
 
 import httpx
 
-from flexarm_core import MapAxis, Scenario, loop_analysis, map_scenarios, pole_map
+from flexarm_core import MapAxis, Scenario, batch_metrics, loop_analysis, map_scenarios, pole_map
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo root, for tests/
 from tests.dashboard.server import running_server
@@ -46,6 +46,10 @@ def main() -> None:
     pole_map(base, x, y, ["max_abs_error"])  # warm the compiled kernels
     t_cells = timed(lambda: map_scenarios(base, x, y), n)
     t_core = timed(lambda: pole_map(base, x, y, ["max_abs_error"]), n)
+    # the same number of runs of the paper's scenario, in the same process and minute: the map's
+    # cells cost more (fast inner poles chatter through stick-slip friction events)
+    same = [base] * 3600
+    t_same = timed(lambda: batch_metrics(same), n)
     t_ana = timed(lambda: loop_analysis(base), 5 * n)
     body = {"base": {}, "x": X, "y": Y, "metrics": ["max_abs_error", "settling_time"]}
     with running_server(timeout=90) as url, httpx.Client(base_url=url, timeout=60) as c:
@@ -61,6 +65,8 @@ def main() -> None:
         "map_60x60_response_kib": round(size / 1024, 1),
         "map_60x60_in_process": summary(t_core),
         "map_60x60_building_cells": summary(t_cells),
+        "paper_scenario_x3600_batch": summary(t_same),
+        "map_cost_ratio_to_paper_runs": round(statistics.median(t_core) / statistics.median(t_same), 2),
         "analysis_in_process": summary(t_ana),
         "analysis_http": summary(t_http_ana),
         "repeats": n,
