@@ -51,10 +51,9 @@ DESIGN_LOOPS = ("outer", "outer_true", "inner")
 
 #: what the design view is, in one line (the page shows it beside the numbers)
 DESIGN_VIEW_NOTE = (
-    "Design view: each continuous GPI loop broken on its own design model, as the paper designs "
-    "them; not the real loop. The outer loop's model has poles on the imaginary axis (an "
-    "undamped beam), so it is conditionally stable and its phase margin can read negative for "
-    "a stable design; the real loop's margins are the actuator ones."
+    "Design view: each continuous loop closed on its own design model, not the real loop; the "
+    "outer model's undamped beam (poles on the imaginary axis) makes it conditionally stable, so "
+    "its phase margin can read negative for a stable design."
 )
 
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from flexarm_core import METRICS, Scenario, actuator_margins
@@ -69,3 +70,14 @@ def test_the_responses_match_their_documented_schemas(client):
     for path in ("/api/v1/analysis", "/api/v1/map"):
         ok = spec["paths"][path]["post"]["responses"]["200"]["content"]["application/json"]
         assert "$ref" in ok["schema"], path
+
+
+def test_the_3d_view_draws_a_wild_deflection_clamped():
+    from app.viewer.scene import make_pose
+    from flexarm_core import MODEL_DEFLECTION_LIMIT
+
+    wild = make_pose(0.0, -10.0, None, 0.03, 0.5)  # 10 rad of bending: metres off a 0.5 m beam
+    tip = np.hypot(*wild.tip[:2])
+    edge = make_pose(0.0, -MODEL_DEFLECTION_LIMIT, None, 0.03, 0.5)
+    assert tip == pytest.approx(np.hypot(*edge.tip[:2]), rel=1e-6) and tip < 0.51
+    np.testing.assert_allclose(wild.beam, edge.beam)
