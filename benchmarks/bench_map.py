@@ -16,7 +16,7 @@ from pathlib import Path
 
 import httpx
 
-from flexarm_core import MapAxis, Scenario, batch_metrics, loop_analysis, map_scenarios, pole_map
+from flexarm_core import MapAxis, Scenario, batch_metrics, loop_analysis, pole_map
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo root, for tests/
 from tests.dashboard.server import running_server
@@ -44,7 +44,6 @@ def main() -> None:
     base = Scenario()
     x, y = MapAxis(**X), MapAxis(**Y)  # type: ignore[arg-type]
     pole_map(base, x, y, ["max_abs_error"])  # warm the compiled kernels
-    t_cells = timed(lambda: map_scenarios(base, x, y), n)
     t_core = timed(lambda: pole_map(base, x, y, ["max_abs_error"]), n)
     # the same number of runs of the paper's scenario, in the same process and minute: the map's
     # cells cost more (fast inner poles chatter through stick-slip friction events)
@@ -64,7 +63,6 @@ def main() -> None:
         "map_60x60_http_runs_per_s": round(3600 / statistics.median(t_http)),
         "map_60x60_response_kib": round(size / 1024, 1),
         "map_60x60_in_process": summary(t_core),
-        "map_60x60_building_cells": summary(t_cells),
         "paper_scenario_x3600_batch": summary(t_same),
         "map_cost_ratio_to_paper_runs": round(statistics.median(t_core) / statistics.median(t_same), 2),
         "analysis_in_process": summary(t_ana),

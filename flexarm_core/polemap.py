@@ -15,7 +15,8 @@ import numpy as np
 
 from .fields import ScenarioError, check_field
 from .scenario import Scenario, _field_of
-from .simulator import METRICS, CancelToken, batch_metrics
+from .simulator import METRICS, CancelToken
+from .sweep import sweep_metrics
 
 __all__ = [
     "MAP_MAX_CELLS",
@@ -165,10 +166,10 @@ def _with(sc: Scenario, sec: str | None, name: str, value: float) -> Scenario:
     return dataclasses.replace(sc, **section)
 
 
-def pole_map(base: Scenario, x: MapAxis, y: MapAxis, metrics: Sequence[str] = (),
-             scenarios: Sequence[Scenario] | None = None, *,
+def pole_map(base: Scenario, x: MapAxis, y: MapAxis, metrics: Sequence[str] = (), *,
              cancel: CancelToken | None = None) -> PoleMap:
-    """Run every cell of the map through `batch_metrics`.
+    """Run every cell of the map as a sweep (`sweep_metrics`: the base's packed parameters with
+    the two fields written per cell, each cell equal to ``simulate(cell).metrics``).
 
     Parameters
     ----------
@@ -179,8 +180,6 @@ def pole_map(base: Scenario, x: MapAxis, y: MapAxis, metrics: Sequence[str] = ()
     metrics : sequence of str
         Names from `MAP_METRICS` (an unknown one raises ScenarioError naming
         ``metrics.<index>``).
-    scenarios : sequence of Scenario, optional
-        The cells from `map_scenarios`, when the caller built them already.
     cancel : CancelToken, optional
         Stops the cells in flight (their metrics then say ``aborted``).
 
@@ -189,16 +188,24 @@ def pole_map(base: Scenario, x: MapAxis, y: MapAxis, metrics: Sequence[str] = ()
     PoleMap
     """
     check_metrics(metrics)
-    cells = list(scenarios) if scenarios is not None else map_scenarios(base, x, y)
-    rows = batch_metrics(cells, cancel=cancel)
+    check_axis(x, "x")
+    check_axis(y, "y")
+    if x.path == y.path:
+        raise ScenarioError("y.path", f"must differ from x.path ({x.path!r})")
+    if x.num * y.num > MAP_MAX_CELLS:
+        raise ScenarioError("y.num", f"{x.num} x {y.num} cells; at most {MAP_MAX_CELLS}")
+    X, Y = np.meshgrid(x.values, y.values)  # row index = y, as the map's cells
+    res = sweep_metrics(base, {x.path: X.ravel(), y.path: Y.ravel()}, cancel=cancel)
     shape = (y.num, x.num)
 
     def grid(name: str) -> np.ndarray:
-        vals = [r.get(name) for r in rows]
-        return np.array([np.nan if v is None else float(v) for v in vals]).reshape(shape)
+        if name == "stable":
+            return res.stable.astype(float).reshape(shape)
+        if name == "diverged":
+            return res.diverged.astype(float).reshape(shape)
+        if name == "spectral_radius":
+            return np.asarray(res.spectral_radius, dtype=float).reshape(shape)
+        return res.values[name].reshape(shape)
 
-    return PoleMap(
-        x=x, y=y, metrics={name: grid(name) for name in metrics},
-        stable=np.array([bool(r["stable"]) for r in rows]).reshape(shape),
-        spectral_radius=grid("spectral_radius"),
-    )
+    return PoleMap(x=x, y=y, metrics={name: grid(name) for name in metrics},
+                   stable=res.stable.reshape(shape), spectral_radius=grid("spectral_radius"))

@@ -46,22 +46,25 @@ _running = 0
 _running_lock = threading.Lock()
 
 
-def _checked_cells(base: Scenario, x: MapAxis, y: MapAxis, settings: Settings) -> list[Scenario]:
-    cells = map_scenarios(base, x, y)
-    for name, axis in (("x", x), ("y", y)):
-        if axis.path in _TIMING:  # the server's run limits hold in every cell
-            for sc in cells:
-                try:
-                    check_limits(sc, settings)
-                except ScenarioError as e:
-                    part = "stop" if axis.path == "duration" else "start"
-                    raise ScenarioError(f"{name}.{part}", e.message) from None
-    total = sum(sc.n_samples for sc in cells)
+def _check_work(base: Scenario, x: MapAxis, y: MapAxis, settings: Settings) -> None:
+    """The server's run limits in every cell, and a bound on the map's total samples."""
+    if x.path in _TIMING or y.path in _TIMING:  # cells differ in their samples: look at each
+        cells = map_scenarios(base, x, y)
+        for name, axis in (("x", x), ("y", y)):
+            if axis.path in _TIMING:
+                for sc in cells:
+                    try:
+                        check_limits(sc, settings)
+                    except ScenarioError as e:
+                        part = "stop" if axis.path == "duration" else "start"
+                        raise ScenarioError(f"{name}.{part}", e.message) from None
+        total = sum(sc.n_samples for sc in cells)
+    else:
+        total = base.n_samples * x.num * y.num
     if total > settings.max_map_samples:
         raise ScenarioError("y.num", f"{x.num} x {y.num} cells, {total} samples in all; at most "
                             f"{settings.max_map_samples} on this server (fewer cells or a "
                             "shorter base.duration)")
-    return cells
 
 
 @router.post("/map", responses={200: {"model": MapResponse}})
@@ -93,8 +96,8 @@ async def map_(request: Request, body: MapRequest) -> Response:
     token = CancelToken()
 
     def work() -> bytes:
-        cells = _checked_cells(base, x, y, settings)
-        return dumps(map_payload(pole_map(base, x, y, body.metrics, cells, cancel=token)))
+        _check_work(base, x, y, settings)
+        return dumps(map_payload(pole_map(base, x, y, body.metrics, cancel=token)))
 
     try:
         task = asyncio.ensure_future(off_loop(request, work))
