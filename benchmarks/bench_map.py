@@ -19,7 +19,7 @@ import httpx
 from flexarm_core import MapAxis, Scenario, batch_metrics, loop_analysis, pole_map
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repo root, for tests/
-from tests.dashboard.server import running_server
+from tests.support.servers import running_server
 
 X = {"path": "controller.outer_pole", "start": 2.0, "stop": 40.0, "num": 60}
 Y = {"path": "controller.inner_pole", "start": 20.0, "stop": 800.0, "num": 60}
