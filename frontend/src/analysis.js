@@ -297,13 +297,15 @@ export class AnalysisView {
       const m = dv[l.key] ?? {};
       const lower = m.gain_margin_lower == null ? 'none' : fmtNum(m.gain_margin_lower, 3);
       const upper = m.gain_margin_upper == null ? '∞' : fmtNum(m.gain_margin_upper, 3);
-      return `<tr data-margins="${l.key}"><td><span class="swatch" style="background:${l.stroke}"></span>${l.label}</td>
+      return `<tr data-margins="${l.key}"><td><span class="swatch" data-color="${l.stroke}"></span>${l.label}</td>
         <td data-margin="phase_margin">${m.phase_margin_deg == null ? '—' : `${fmtNum(m.phase_margin_deg, 3)}°`}</td>
         <td>${m.crossover_rad_s == null ? '—' : fmtNum(m.crossover_rad_s, 4)}</td>
         <td>${upper} / ${lower}</td>
         <td>${m.delay_margin_s == null ? '—' : `${fmtNum(m.delay_margin_s * 1000, 3)} ms`}</td>
         <td>${m.stable ? 'stable' : 'unstable'}</td></tr>`;
     }).join('');
+    // colours through the CSSOM: the page's CSP refuses inline style attributes
+    for (const sw of /** @type {NodeListOf<HTMLElement>} */ (r.querySelectorAll('#margin-table .swatch[data-color]'))) sw.style.background = sw.dataset.color;
     this._markDesign(sc);
   }
 

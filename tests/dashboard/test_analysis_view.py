@@ -11,7 +11,7 @@ from typing import Any
 def open_analysis(dash: Any) -> None:
     dash.page.click('[data-view="analysis"]')
     dash.page.wait_for_function(
-        "document.querySelector('[data-actuator=phase_margin_deg]').textContent.endsWith('°')")
+        "() => document.querySelector('[data-actuator=phase_margin_deg]').textContent.endsWith('°')")
 
 
 def test_real_loop_margins_and_design_view(dash: Any) -> None:
@@ -46,7 +46,8 @@ def test_real_loop_margins_and_design_view(dash: Any) -> None:
 
 def test_heatmap_renders_and_a_click_sets_the_sliders_and_runs(dash: Any) -> None:
     open_analysis(dash)
-    dash.page.wait_for_function("window.__flexarm.analysis.mapsDone >= 1", timeout=60_000)
+    # functions, not expressions: the page's CSP forbids the eval that polls an expression
+    dash.page.wait_for_function("() => window.__flexarm.analysis.mapsDone >= 1", timeout=60_000)
     status = dash.page.locator("[data-map-status]").inner_text()
     assert status.startswith("1600 runs") and "stable" in status
     # the canvas shows many colours (a real map, not a blank)
@@ -92,7 +93,8 @@ def test_honest_metrics_in_the_page(dash: Any) -> None:
     """Definitions on every metric row, the ideal column explained, 'linearised loop stable',
     and the windup preset's run flagged as outside the beam model and (anti-windup off) wild."""
     dash.page.wait_for_function(
-        "document.querySelector('[data-metric=stable]').closest('tr').title.startsWith('Linearised')")
+        "() => document.querySelector('[data-metric=stable]').closest('tr').title"
+        ".startsWith('Linearised')")
     rows = dash.page.evaluate(
         "() => [...document.querySelectorAll('#metric-rows tr')].map(r => [r.querySelector('th')"
         ".textContent, r.title])")
