@@ -21,6 +21,7 @@ from .cancel import Tokens, budget_of, run_metrics
 from .jobs import JobManager
 from .limits import BodyLimit, ClientGate, ClientIdentity, ClientSlots
 from .routers import batch, design, frontend, health, scenarios, stream
+from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .security import HostAllowList, SecurityHeaders
 from .settings import Settings
@@ -81,7 +82,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     docs.mount(app)
     errors.install(app)
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
-              batch.router, stream.router):
+              batch.router, stream.router, map_router.router):
         app.include_router(r)
     viewer = None
     if with_viewer:

@@ -2,25 +2,44 @@
 GPI controller, and a fast sampled-data simulator. Pure numerics, no web code."""
 
 from .analysis import (
-    Margins,
+    DESIGN_LOOPS,
+    DESIGN_VIEW_NOTE,
+    MODEL_DEFLECTION_LIMIT,
+    ClosedLoopPoles,
+    LoopAnalysis,
     beam_shape,
-    bode,
+    design_loops,
+    design_margins,
     estimate_omega0,
     free_oscillation,
     ideal_closed_loops,
     ideal_poles,
     loop_analysis,
-    margins,
+    loops_of_design,
     open_loops,
     sampled_closed_loop,
+    sampled_plant,
     sampled_poles,
     sampled_poles_fast,
 )
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
 from .discretize import discretize_inner, discretize_outer
 from .fields import ScenarioError
+from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
 from .params import DISCRETIZATIONS, ControllerParams, PlantParams, SensorParams
+from .polemap import (
+    MAP_MAX_CELLS,
+    MAP_MAX_PER_AXIS,
+    MAP_METRICS,
+    MapAxis,
+    PoleMap,
+    check_axis,
+    check_metrics,
+    map_scenarios,
+    pole_map,
+)
 from .reference import MAX_MOVES, Move, Reference
+from .robustness import ActuatorLoop, actuator_loop, actuator_margins, computation_delay
 from .scenario import MAX_DURATION, MAX_SAMPLES, Scenario, set_path
 from .simulator import (
     METRIC_DEFINITIONS,
@@ -36,33 +55,56 @@ from .simulator import (
     simulate_batch,
     simulate_open_loop,
 )
+from .sweep import SWEEP_SLOTS, SweepResult, sweep_metrics
 
 __all__ = [
+    "DESIGN_LOOPS",
+    "DESIGN_VIEW_NOTE",
     "DISCRETIZATIONS",
+    "MAP_MAX_CELLS",
+    "MAP_MAX_PER_AXIS",
+    "MAP_METRICS",
     "MAX_DURATION",
     "MAX_MOVES",
     "MAX_SAMPLES",
     "METRICS",
     "METRIC_DEFINITIONS",
     "METRIC_UNITS",
+    "MODEL_DEFLECTION_LIMIT",
     "SIGNALS",
+    "SWEEP_SLOTS",
+    "ActuatorLoop",
+    "Bode",
     "CancelToken",
+    "ClosedLoopPoles",
     "ControllerParams",
     "GPIDesign",
-    "Margins",
+    "LoopAnalysis",
+    "LoopMargins",
+    "MapAxis",
     "Move",
+    "Nyquist",
     "PlantParams",
+    "PoleMap",
+    "RationalLoop",
     "Reference",
     "Scenario",
     "ScenarioError",
     "SensorParams",
     "SimulationResult",
+    "SweepResult",
     "WorkBudget",
+    "actuator_loop",
+    "actuator_margins",
     "batch_metrics",
     "beam_shape",
-    "bode",
+    "check_axis",
+    "check_metrics",
     "closed_loop_matrix",
+    "computation_delay",
     "design_gpi",
+    "design_loops",
+    "design_margins",
     "discretize_inner",
     "discretize_outer",
     "estimate_omega0",
@@ -71,16 +113,20 @@ __all__ = [
     "ideal_poles",
     "inner_gains",
     "loop_analysis",
-    "margins",
+    "loops_of_design",
+    "map_scenarios",
     "open_loops",
     "outer_gains",
+    "pole_map",
     "sampled_closed_loop",
+    "sampled_plant",
     "sampled_poles",
     "sampled_poles_fast",
     "set_path",
     "simulate",
     "simulate_batch",
     "simulate_open_loop",
+    "sweep_metrics",
 ]
 
 __version__ = "0.1.0"

@@ -13,8 +13,7 @@ from schemathesis.specs.openapi.checks import (
 
 from app.main import create_app
 from app.settings import Settings
-
-from ..conftest import WITH_VIEWER
+from tests.support.servers import WITH_VIEWER
 
 # small limits keep every generated run cheap; the fuzzer still explores every field. The ASGI
 # transport names its host "testserver": allow it as a lab would its server's name.
