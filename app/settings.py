@@ -19,8 +19,10 @@ class Settings(BaseSettings):
     max_sweep_runs: int = Field(10_000, ge=1, description="most runs in one batch job")
     max_map_samples: int = Field(20_000_000, ge=1, description="most samples in one pole map")
     max_running_maps: int = Field(2, ge=1, description="pole maps computed at once")
-    max_running_jobs: int = Field(2, ge=1, description="batch jobs running at once")
-    max_stored_jobs: int = Field(32, ge=1, description="batch jobs kept (running or finished)")
+    max_running_jobs: int = Field(2, ge=1, description="batch chunks computing at once (worker "
+                                  "threads; jobs of different clients take turns on them)")
+    max_stored_jobs: int = Field(1024, ge=1, description="batch jobs kept (queued, running or "
+                                 "finished), all clients")
     job_ttl: float = Field(900.0, gt=0, description="how long finished job results are kept [s]")
     stream_chunk: int = Field(100, ge=10, le=10_000, description="samples per websocket chunk")
     max_streams: int = Field(256, ge=1, description="websocket streams open at once")
