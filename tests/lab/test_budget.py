@@ -21,10 +21,12 @@ from typing import Any
 
 import httpx
 import pytest
+import websockets
 import websockets.asyncio.client
+import websockets.exceptions
 
-from tests.conftest import LiveServer, live_server
-from tests.lab.util import load_class, wait_until
+from tests.support.servers import LiveServer, ServerProcess, live_server
+from tests.support.waiting import wait_until
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -189,8 +191,7 @@ def _rss_mib(pid: int) -> float:
 
 
 def test_sigterm_during_expensive_work_exits_within_10_s() -> None:
-    lc = load_class()
-    srv = lc.ServerProcess(env={"FLEXARM_TRUSTED_PROXIES": json.dumps(PROXY)})
+    srv = ServerProcess(env={"FLEXARM_TRUSTED_PROXIES": json.dumps(PROXY)})
     with srv:
         jid = _job(srv.url, EXPENSIVE_SWEEP, student(41))
         answers: list[Any] = []
@@ -243,8 +244,7 @@ RSS_BOUND_MIB = 1024  # README: 100 clients that never read their 28 MB answers
 
 
 def test_a_hundred_clients_that_never_read_do_not_hold_the_servers_memory() -> None:
-    lc = load_class()
-    srv = lc.ServerProcess(env={"FLEXARM_TRUSTED_PROXIES": json.dumps(PROXY),
+    srv = ServerProcess(env={"FLEXARM_TRUSTED_PROXIES": json.dumps(PROXY),
                                 "FLEXARM_HTTP_SEND_TIMEOUT": "5"})
     lazy: list[Lazy] = []
     with srv:
@@ -277,3 +277,45 @@ def test_a_hundred_clients_that_never_read_do_not_hold_the_servers_memory() -> N
     print(f"RSS baseline {base:.0f} MiB, peak {peak:.0f} MiB, after {after:.0f} MiB")
     assert peak < RSS_BOUND_MIB, f"peak RSS {peak:.0f} MiB"
 
+
+
+# ------------------------------------------------------------------------------ per-client slots
+
+
+@pytest.mark.parametrize("path,proto", [("/api/v1/stream?tab=slot{i}", None),
+                                        ("/viser/ws/slot{i}", "viser-v1.1.1")])
+def test_one_client_cannot_take_every_stream_or_3d_view(srv: LiveServer, path: str,
+                                                        proto: str | None) -> None:
+    settings = srv.app.state.settings
+    share = settings.max_streams_per_client if proto is None else settings.max_bridges_per_client
+
+    async def go() -> tuple[int | None, str, bool]:
+        def open_(i: int, who: str) -> Any:
+            return websockets.asyncio.client.connect(
+                f"{srv.ws_url}{path.format(i=i)}", additional_headers=student(who),
+                subprotocols=[websockets.Subprotocol(proto)] if proto else None,
+                open_timeout=20, ping_interval=None)
+
+        held = [await open_(i, "10.2.0.1") for i in range(share)]
+        try:
+            # one more from the same client: accepted (101), then closed with 1013
+            extra = await open_(share, "10.2.0.1")
+            try:
+                async with asyncio.timeout(20):
+                    await extra.recv()
+                code, reason = None, ""
+            except websockets.exceptions.ConnectionClosed as e:
+                code, reason = (e.rcvd.code, e.rcvd.reason) if e.rcvd else (None, "")
+            # another student still gets in
+            other = await open_(share + 1, "10.2.0.2")
+            alive = other.close_code is None
+            await other.close()
+            return code, reason, alive
+        finally:
+            for ws in held:
+                await ws.close()
+
+    code, reason, other_ok = asyncio.run(asyncio.wait_for(go(), 120))
+    assert code == 1013, (code, reason)
+    assert "PER_CLIENT" in reason
+    assert other_ok

@@ -16,9 +16,11 @@ from typing import Any
 
 import pytest
 
-from tests.conftest import LiveServer, live_server
-from tests.dashboard.server import STATIC_INDEX, chromium_path, in_ci, launch_chromium
-from tests.lab.util import wait_until
+from tests.support.browser import chromium_path, in_ci, launch_chromium
+from tests.support.servers import ROOT, LiveServer, live_server
+from tests.support.waiting import wait_until
+
+STATIC_INDEX = ROOT / "app" / "static" / "index.html"
 
 pytestmark = [pytest.mark.timeout(180), pytest.mark.browser]
 

@@ -18,8 +18,8 @@ import websockets
 import websockets.asyncio.client
 import websockets.exceptions
 
-from tests.conftest import LiveServer, live_server
 from tests.lab.util import raw_get
+from tests.support.servers import LiveServer, live_server
 
 pytestmark = pytest.mark.timeout(120)
 SUBPROTOCOL = "viser-v1.1.1"
