@@ -1,7 +1,8 @@
-"""A class of students as load: stream clients dragging sliders (a new run every interval, latest
-wins), 3D views reading their tab's viser frames, a ping probe. ``run_load`` drives them against
-a server URL and returns figures and, with ``validate``, every frame checked. Used by
-benchmarks/load_class.py (the figures) and tests/lab/test_load.py (the correctness, short form)."""
+"""A class of students as load: stream clients changing parameters (a new run every interval,
+latest wins; slider steps or arbitrary values; JSON or binary chunks), 3D views reading their
+tab's viser frames, a ping probe. ``run_load`` drives them against a server URL and returns
+figures and, with ``validate``, every frame checked. Used by benchmarks/load_class.py (the
+figures) and tests/lab/test_load.py (the correctness, short form)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import json
 import os
 import random
 import re
+import struct
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,6 +26,8 @@ import websockets.exceptions
 from .viser_client import SUBPROTOCOL, camera_message
 
 # orjson writes keys in insertion order: every run frame starts {"type":"...","id":...
+BIN_MAGIC = b"FXCH"  # the binary chunk frame of app/frames.py (its header, parsed here by hand)
+BIN_HEAD = struct.Struct("<4sBBHIIHH")
 HEAD_RE = re.compile(rb'^\{"type":"([a-z]+)","id":("(?:[^"\\]|\\.)*"|null|-?[0-9]+)')
 SLIDERS = {  # path: (min, max, step, start) as in frontend/src/controls.js, ranges kept sane
     "plant.tip_mass": (0.005, 0.2, 0.001, 0.03),
@@ -49,7 +53,27 @@ def summary_ms(v: list[float]) -> dict[str, float | None]:
 # ------------------------------------------------------------------------------ server process figures
 
 
+def family(pid: int) -> list[int]:
+    """``pid`` and its descendants (the server's worker processes, app/workers.py)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        try:
+            for t in os.listdir(f"/proc/{p}/task"):
+                todo.extend(int(k) for k in Path(f"/proc/{p}/task/{t}/children").read_text().split())
+        except OSError:
+            continue
+    return out
+
+
 def rss_mib(pid: int) -> float | None:
+    """RSS of the server and its worker processes [MiB]."""
+    vals = [r for r in (_rss_one(p) for p in family(pid)) if r is not None]
+    return round(sum(vals), 1) if vals else None
+
+
+def _rss_one(pid: int) -> float | None:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
             if line.startswith("VmRSS:"):
@@ -67,6 +91,12 @@ def threads_of(pid: int) -> int | None:
 
 
 def cpu_seconds(pid: int) -> float | None:
+    """CPU time of the server and its worker processes [s]."""
+    vals = [c for c in (_cpu_one(p) for p in family(pid)) if c is not None]
+    return sum(vals) if vals else None
+
+
+def _cpu_one(pid: int) -> float | None:
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
@@ -112,15 +142,19 @@ class StreamClient:
     newer one started); otherwise only the frame's head is read for chunks (to keep the load
     generator, which shares the machine, cheap) and other frames are parsed in full."""
 
-    def __init__(self, base_ws: str, tab: str, rng: random.Random, validate: bool) -> None:
+    def __init__(self, base_ws: str, tab: str, rng: random.Random, validate: bool,
+                 values: str = "slider", fmt: str = "json") -> None:
         self.url = f"{base_ws}/api/v1/stream?tab={tab}"
         self.st = StreamStats(tab)
         self.rng = rng
         self.validate = validate
+        self.arbitrary = values == "arbitrary"
+        self.fmt = fmt
         self.values = {k: v[3] for k, v in SLIDERS.items()}
         self.sent_at: dict[str, float] = {}
         self.newest_started = -1  # sequence number of the newest run that started
         self.expect: dict[str, list[int]] = {}  # run id -> [next offset, n]
+        self.signals: dict[str, int] = {}  # run id -> signal count its started frame announced
         self.ws: websockets.asyncio.client.ClientConnection | None = None
         self.idle = asyncio.Event()  # set when the last sent run is settled
         self.idle.set()
@@ -132,9 +166,14 @@ class StreamClient:
             self.st.errors.append("...")
 
     def scenario(self) -> dict[str, Any]:
-        """The next slider position: a drag moves a few steps, within the slider's range."""
+        """The next parameters: arbitrary values in the sliders' ranges, or a drag (a few
+        steps of the slider)."""
         out: dict[str, Any] = {}
         for path, (lo, hi, step, _) in SLIDERS.items():
+            group, name = path.split(".")
+            if self.arbitrary:  # full precision: no two runs share a controller design
+                out.setdefault(group, {})[name] = self.rng.uniform(lo, hi)
+                continue
             v = self.values[path] + step * self.rng.randint(-4, 4)
             v = round(min(hi, max(lo, v)) / step) * step
             self.values[path] = v
@@ -149,7 +188,8 @@ class StreamClient:
     async def send_run(self) -> None:
         assert self.ws is not None
         run_id = f"{self.st.tab}-{self.st.sent}"
-        msg = {"type": "run", "id": run_id, "scenario": self.scenario(), "pace": "fast"}
+        msg = {"type": "run", "id": run_id, "scenario": self.scenario(), "pace": "fast",
+               "format": self.fmt}
         self.sent_at[run_id] = time.perf_counter()
         self.st.last_sent = run_id
         self.st.sent += 1
@@ -173,6 +213,9 @@ class StreamClient:
             self.idle.set()
 
     def _frame(self, raw: bytes, now: float) -> None:
+        if raw[:4] == BIN_MAGIC:
+            self._binary(raw)
+            return
         head = HEAD_RE.match(raw[:200])
         if head is None:
             kind, rid = None, None
@@ -207,6 +250,8 @@ class StreamClient:
                 self._err(f"started {rid} after a newer run started")
             self.newest_started = seq
             self.expect[rid] = [0, int(m["n"])]
+            if self.fmt == "binary":
+                self.signals[rid] = len(m.get("signals") or ())
             return
         if seq < self.newest_started:
             self._err(f"{kind} of {rid} after newer run {self.newest_started} started")
@@ -233,8 +278,40 @@ class StreamClient:
         self.st.latencies.append(now - self.sent_at[rid])
         for old in [k for k in self.expect if _seq(k) < seq]:
             del self.expect[old]
+        for old in [k for k in self.signals if _seq(k) <= seq]:
+            del self.signals[old]
         if rid == self.st.last_sent:
             self.idle.set()
+
+    def _binary(self, raw: bytes) -> None:
+        """A binary chunk (app/frames.py): the header is read, the layout checked in validate mode."""
+        if self.fmt != "binary":
+            self._err("binary chunk on a json stream")
+            return
+        try:
+            _, ver, dtype, nsig, off, n, ilen, nlen = BIN_HEAD.unpack_from(raw)
+            rid = orjson.loads(raw[BIN_HEAD.size : BIN_HEAD.size + ilen])
+        except (struct.error, orjson.JSONDecodeError) as e:
+            self._err(f"malformed binary chunk: {e}")
+            return
+        if not isinstance(rid, str) or rid not in self.sent_at:
+            self._err(f"binary chunk of an id never sent: {rid!r}")
+            return
+        if _seq(rid) < self.newest_started:
+            self._err(f"chunk of {rid} after newer run {self.newest_started} started")
+            return
+        exp = self.expect.get(rid)
+        if exp is None or off != exp[0]:
+            self._err(f"chunk of {rid} at offset {off}, expected {exp and exp[0]}")
+            return
+        if self.validate:
+            start = BIN_HEAD.size + ilen + nlen
+            start += -start % 8
+            want = self.signals.get(rid)
+            if (ver, dtype, nsig) != (1, 1, want) or len(raw) != start + 8 * n * nsig:
+                self._err(f"binary chunk of {rid}: bad layout ({ver}, {dtype}, {nsig}, {len(raw)} bytes)")
+                return
+        exp[0] += n
 
     async def close(self) -> None:
         if self.ws is not None:
@@ -317,7 +394,8 @@ async def _probe(base_ws: str, stop: asyncio.Event, out: list[float], errors: li
 
 async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, interval: float = 0.1,
                    tabs: int = 30, seed: int = 0, validate: bool = False, keep_viser_frames: int = 0,
-                   drain: float = 15.0, linger: float = 0.0, tab_seed: int | None = None) -> dict[str, Any]:
+                   drain: float = 15.0, linger: float = 0.0, tab_seed: int | None = None,
+                   values: str = "slider", fmt: str = "json") -> dict[str, Any]:
     """Run the class against a server at `base_url`; returns the figures and the clients.
     `linger`: seconds the 3D views stay open after the last run completed (a run restarts its
     tab's playback, so during the drags the arms mostly show the start of each run)."""
@@ -326,8 +404,8 @@ async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, i
     # the tab ids (the students) from their own seed: a second pass can be the same class again
     id_rng = random.Random(seed if tab_seed is None else tab_seed)
     ids = [f"lab{i}x{id_rng.getrandbits(48):012x}" for i in range(max(clients, tabs))]
-    streams = [StreamClient(base_ws, ids[i], random.Random(rng.getrandbits(64)), validate)
-               for i in range(clients)]
+    streams = [StreamClient(base_ws, ids[i], random.Random(rng.getrandbits(64)), validate,
+                            values, fmt) for i in range(clients)]
     views = [ViserTab(base_ws, ids[i], keep_viser_frames) for i in range(tabs)]
     setup_errors: list[str] = []
     probe_rtt: list[float] = []
@@ -400,6 +478,7 @@ async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, i
         "errors": len(errors),
         "error_samples": errors[:10],
         "runs": {"sent": sent, "completed": completed, "superseded": sent - completed,
+                 "completed_fraction": round(completed / sent, 4) if sent else None,
                  "per_second": round(sent / load_seconds, 1) if load_seconds else None},
         "request_to_done_ms": summary_ms(lat),
         "probe_ping_ms": summary_ms(probe_rtt),
