@@ -91,11 +91,12 @@ def test_too_many_running_jobs_is_429(client):
     body = {"base": {"duration": 40.0}, "sweep": {"plant.tip_mass": [0.01 + i * 1e-5 for i in range(10000)]}}
     ids = []
     try:
-        for _ in range(2):
-            r = client.post("/api/v1/batch", json=body)
+        # three different sweeps (identical ones would share one job: app/sweepcache.py)
+        for k in range(2):
+            r = client.post("/api/v1/batch", json={**body, "base": {"duration": 40.0 - k}})
             assert r.status_code == 202
             ids.append(r.json()["id"])
-        r = client.post("/api/v1/batch", json=body)
+        r = client.post("/api/v1/batch", json={**body, "base": {"duration": 37.0}})
         assert r.status_code == 429 and r.headers["retry-after"]
     finally:
         for jid in ids:

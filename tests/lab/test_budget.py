@@ -167,8 +167,9 @@ def test_a_clients_many_tiny_jobs_evict_only_its_own_results(srv: LiveServer) ->
     mine = _job(srv.url, {"sweep": {"plant.tip_mass": [0.05]}}, student(31))
     wait_until(lambda: srv.app.state.jobs.get(mine).status == "done", 60, "the first job")
     flood: list[str] = []
-    for _ in range(settings.max_stored_jobs_per_client + 5):
-        jid = _job(srv.url, {"sweep": {"plant.tip_mass": [0.07]}}, student(32))
+    for i in range(settings.max_stored_jobs_per_client + 5):
+        # distinct sweeps: identical ones would share one job (app/sweepcache.py)
+        jid = _job(srv.url, {"sweep": {"plant.tip_mass": [0.07 + 1e-4 * i]}}, student(32))
         flood.append(jid)
         wait_until(lambda jid=jid: srv.app.state.jobs.get(jid).status == "done", 60, "a tiny job")
     # the other student's result is still there; the flooder kept only its newest ones
