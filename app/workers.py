@@ -39,6 +39,7 @@ from .settings import Settings
 __all__ = ["SimPool", "StreamError", "StreamRun", "parse_scenario", "stream_task"]
 
 T = TypeVar("T")
+TIMED_SAMPLES = 20_001  # runs longer than this (40 s at 2 ms) also get the time budget
 _settings: Settings | None = None  # this worker's copy of the server's limits
 
 
@@ -99,16 +100,24 @@ def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str) -> StreamRun 
     sc = parse_scenario(raw, _settings)
     if isinstance(sc, StreamError):
         return sc
-    r, frames = encode_stream(sc, run_id, chunk, None, budget_of(_settings), _settings.run_seconds,
+    r, frames = encode_stream(sc, run_id, chunk, None, budget_of(_settings), _time_limit(sc),
                               fmt=fmt)
     return StreamRun(frames, fmt == "binary", r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
                      r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length)
 
 
+def _time_limit(sc: Scenario) -> float | None:
+    """The time budget of a run in a worker: only for long runs. The work budget bounds every
+    run already; the time limit's timer thread cost ~10 ms per run on a loaded machine (half of
+    a class-sized run's cost), for runs that take a few ms."""
+    assert _settings is not None, "runs in a SimPool worker"
+    return _settings.run_seconds if sc.n_samples > TIMED_SAMPLES else None
+
+
 def _run(sc: Scenario) -> Any:
     """One run under the server's work and time budgets (app/cancel.py)."""
     assert _settings is not None, "runs in a SimPool worker"
-    return run_simulation(sc, None, budget=budget_of(_settings), seconds=_settings.run_seconds)
+    return run_simulation(sc, None, budget=budget_of(_settings), seconds=_time_limit(sc))
 
 
 def simulate_json(sc: Scenario) -> bytes:
