@@ -15,13 +15,14 @@ from fastapi.middleware.cors import CORSMiddleware
 
 from flexarm_core import Scenario, __version__, batch_metrics, simulate
 
-from . import docs, errors
+from . import docs, errors, lab
 from .answers import AnswerBudget
 from .cancel import Tokens, budget_of, run_metrics
 from .cluster import DaskBatch
 from .jobs import JobManager
 from .limits import BodyLimit, ClientGate, ClientIdentity, ClientSlots
 from .routers import batch, design, frontend, health, scenarios, stream
+from .routers import export as export_router
 from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .security import HostAllowList, SecurityHeaders
@@ -74,6 +75,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         app.state.streams = 0
         app.state.loop = asyncio.get_running_loop()
         app.state.viewer = viewer
+        app.state.lab = lab.open_lab(settings)  # exercises, hand-ins database (migrated)
         if viewer is not None:
             viewer.start()
         try:
@@ -87,6 +89,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
             app.state.tokens.set_all()
             app.state.jobs.shutdown(timeout=2.0)
             app.state.pool.shutdown(wait=False, cancel_futures=True)
+            app.state.lab.close()
             app.state.procs.shutdown()
             if app.state.cluster is not None:
                 app.state.cluster.close()
@@ -101,6 +104,8 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
     for r in (health.router, scenarios.router, design.router, simulate_router.router,
               batch.router, stream.router, map_router.router):
         app.include_router(r)
+    app.include_router(export_router.router)
+    lab.install(app)
     viewer = None
     if with_viewer:
         from .viewer import ArmViewer

@@ -26,6 +26,7 @@ from .beam import MAX_MODES, ModalBeam, clamped_frequencies, free_frequencies, m
 from .design import GPIDesign, design_gpi, inner_gains, outer_gains
 from .discretize import discretize_inner, discretize_outer
 from .disturbances import DISTURBANCE_KINDS, MAX_DISTURBANCES, Disturbance
+from .export import EXPORT_LANGUAGES, ControllerExport, export_controller
 from .fields import ScenarioError
 from .frequency import Bode, LoopMargins, Nyquist, RationalLoop
 from .modal_analysis import free_oscillation_peaks, periodogram_peaks, plant_frequencies
@@ -65,6 +66,7 @@ __all__ = [
     "DESIGN_VIEW_NOTE",
     "DISCRETIZATIONS",
     "DISTURBANCE_KINDS",
+    "EXPORT_LANGUAGES",
     "MAP_MAX_CELLS",
     "MAP_MAX_PER_AXIS",
     "MAP_METRICS",
@@ -83,6 +85,7 @@ __all__ = [
     "Bode",
     "CancelToken",
     "ClosedLoopPoles",
+    "ControllerExport",
     "ControllerParams",
     "Disturbance",
     "GPIDesign",
@@ -117,6 +120,7 @@ __all__ = [
     "discretize_inner",
     "discretize_outer",
     "estimate_omega0",
+    "export_controller",
     "free_frequencies",
     "free_oscillation",
     "free_oscillation_peaks",
