@@ -4,7 +4,6 @@ or an unbuilt frontend fails."""
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -17,6 +16,8 @@ from tests.dashboard.server import ROOT, chromium_path, in_ci, launch_chromium
 
 TOKEN = "instructor-secret-browser"
 INSTRUCTOR_HTML = ROOT / "app" / "static" / "instructor.html"
+MARKUP_TITLE = "<b>Bold</b> title"
+MARKUP_GOAL = '<img src=x onerror="window.__pwned=1"> reach the <i>target</i>'
 
 
 def unavailable(reason: str) -> None:
@@ -30,8 +31,14 @@ def lab_server(tmp_path_factory: Any) -> Iterator[LiveServer]:
     if not INSTRUCTOR_HTML.exists():
         unavailable("the frontend is not built (cd frontend && npm run build)")
     db = tmp_path_factory.mktemp("labdb") / "lab.sqlite3"
+    exercises = tmp_path_factory.mktemp("exercises")
+    # an instructor's file whose free text carries markup: it must show as text
+    (exercises / "markup.toml").write_text(
+        f'id = "markup"\ntitle = {MARKUP_TITLE!r}\ngoal = {MARKUP_GOAL!r}\n'
+        'free = ["controller.outer_pole"]\n[base]\n[[criteria]]\nmetric = "overshoot"\n'
+        'op = "<="\nvalue = 1.0\n')
     srv = LiveServer(Settings(database_url=f"sqlite:///{db}", instructor_token=TOKEN,
-                              submission_rate=1000)).start()
+                              submission_rate=1000, exercises_dir=exercises)).start()
     try:
         yield srv
     finally:
@@ -86,4 +93,3 @@ def shot(page: Any, name: str) -> Path:
     return path
 
 
-__all__ = ["TOKEN", "chromium", "lab_server", "os", "page_factory", "shot", "unavailable"]

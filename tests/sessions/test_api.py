@@ -181,3 +181,26 @@ def test_rate_limit_per_client() -> None:
         other = httpx.HTTPTransport(local_address="127.0.0.2")
         with httpx.Client(base_url=srv.url, transport=other, timeout=60) as two:
             assert two.post("/api/v1/submissions", json=body).status_code == 201
+
+
+def test_a_bad_exercise_file_is_reported_by_the_server_and_the_rest_load(tmp_path: Path) -> None:
+    d = tmp_path / "exercises"
+    d.mkdir()
+    (d / "broken.toml").write_text('id = "broken"\ntitle = "x"\ngoal = "y"\nfree = ["plant.nope"]\n'
+                                   '[base]\n[[criteria]]\nmetric = "overshoot"\nop = "<="\nvalue = 1\n')
+    (d / "mine.toml").write_text('id = "mine"\ntitle = "Mine"\ngoal = "Go."\n'
+                                 'free = ["controller.outer_pole"]\n[base]\n[[criteria]]\n'
+                                 'metric = "settle_after_move"\nop = "<="\nvalue = 1.0\n')
+    settings = Settings(database_url=f"sqlite:///{tmp_path / 'x.sqlite3'}", exercises_dir=d)
+    with TestClient(create_app(settings, with_viewer=False)) as c:
+        ids = [e["id"] for e in c.get("/api/v1/exercises").json()]
+        assert "mine" in ids and "broken" not in ids and "windup" in ids
+        rep = c.get("/api/v1/exercises/report").json()
+        assert rep["problems"] == [{"path": str(d / "broken.toml"), "field": "free[0]",
+                                    "message": rep["problems"][0]["message"]}]
+        assert "plant.nope" in rep["problems"][0]["message"]
+        # a metric the core added later (settle_after_move) is usable in criteria at once
+        ex = exercise(c, "mine")
+        r = c.post("/api/v1/submissions", json={"exercise": "mine", "student": "Ann",
+                                                 "scenario": ex["base"]})
+        assert r.status_code == 201 and r.json()["checks"][0]["metric"] == "settle_after_move"

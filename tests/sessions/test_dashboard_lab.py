@@ -12,7 +12,15 @@ from typing import Any
 
 import pytest
 
-from .browser import TOKEN, chromium, lab_server, page_factory, shot  # noqa: F401
+from .browser import (  # noqa: F401
+    MARKUP_GOAL,
+    MARKUP_TITLE,
+    TOKEN,
+    chromium,
+    lab_server,
+    page_factory,
+    shot,
+)
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(240)]
 
@@ -206,3 +214,18 @@ def test_saved_designs_and_json_import(page_factory: Any, lab_server: Any, tmp_p
     page.set_input_files('[name="import_json"]', str(bad))
     page.wait_for_function("document.querySelector('[data-toast]').textContent.includes('Import: not JSON')")
     assert page.evaluate("window.__flexarm.state.values['controller.outer_pole']") == 13
+
+
+def test_an_exercise_text_with_markup_is_shown_as_text(page_factory: Any, lab_server: Any) -> None:  # noqa: F811
+    page = page_factory()
+    page.goto(f"{lab_server.url}/?exercise=markup", wait_until="load")
+    wait_run(page)
+    page.wait_for_function("window.__lab && window.__lab.exercise === 'markup'")
+    assert page.inner_text("[data-ex-goal]") == MARKUP_GOAL
+    assert page.locator("[data-ex-goal] img, [data-ex-goal] i").count() == 0
+    option = page.locator('select[name="exercise"] option[value="markup"]')
+    assert option.inner_text() == MARKUP_TITLE
+    page.emulate_media(media="print")
+    assert MARKUP_GOAL in page.inner_text("[data-print-report]")
+    assert page.locator("[data-print-report] img").count() == 0
+    assert page.evaluate("window.__pwned") is None
