@@ -20,6 +20,8 @@ class Settings(BaseSettings):
     max_samples: int = Field(200_001, ge=2, le=1_000_001, description="most samples in one run")
     max_body_bytes: int = Field(1 << 20, ge=1024, description="largest request body [bytes]")
     max_sweep_runs: int = Field(10_000, ge=1, description="most runs in one batch job")
+    max_map_samples: int = Field(20_000_000, ge=1, description="most samples in one pole map")
+    max_running_maps: int = Field(2, ge=1, description="pole maps computed at once")
     max_running_jobs: int = Field(2, ge=1, description="batch jobs running at once")
     max_stored_jobs: int = Field(32, ge=1, description="batch jobs kept (running or finished)")
     job_ttl: float = Field(900.0, gt=0, description="how long finished job results are kept [s]")
@@ -36,6 +38,48 @@ class Settings(BaseSettings):
     viser_port: int = Field(0, ge=0, le=65535, description="loopback port of viser (0: any free)")
     cors_origins: list[str] = Field(default_factory=list, description="CORS origins (none by default)")
     simulate_workers: int = Field(8, ge=1, le=64, description="threads running simulations")
+    sim_processes: int = Field(0, ge=0, le=256,
+                               description="worker processes for streams and REST (0: one per core)")
+    dask_scheduler: str | None = Field(
+        None, pattern=r"^(tcp|tls)://[^\s/]+:[0-9]{1,5}$",
+        description="run batch jobs on this Dask distributed scheduler (tcp://host:port); "
+                    "unset: in the server process")
+    dask_chunk: int = Field(2048, ge=1, le=1_000_000, description="runs per Dask task of a batch job")
+    # --- lab-network hardening (issue 15): who may talk to us, and how much one client may hold
+    allowed_hosts: list[str] = Field(
+        default_factory=list,
+        description="Host names (besides loopback, IP literals, this machine's names and --host) "
+                    "the server answers to; '*.example.edu' matches subdomains (DNS rebinding guard)")
+    trusted_proxies: list[str] = Field(
+        default_factory=list,
+        description="addresses of reverse proxies whose client header is believed (none: every "
+                    "client is its TCP address)")
+    client_ip_header: str = Field("x-forwarded-for",
+                                  description="header a trusted proxy puts the client address in")
+    max_streams_per_client: int = Field(8, ge=1, description="streams one client may hold open")
+    max_bridges_per_client: int = Field(8, ge=1, description="3D views one client may hold open")
+    max_jobs_per_client: int = Field(2, ge=1, description="batch jobs one client may have queued or running")
+    max_active_jobs: int = Field(64, ge=1, description="batch jobs queued or running, all clients")
+    max_stored_jobs_per_client: int = Field(16, ge=1, description="jobs kept for one client")
+    max_stored_runs: int = Field(500_000, ge=1, description="batch runs kept, all clients")
+    max_requests_per_client: int = Field(
+        16, ge=1, description="simulations one client may have running or waiting (429 beyond)")
+    simulations_per_client: int = Field(
+        2, ge=1, description="simulations of one client running at once (the rest wait their turn)")
+    http_send_timeout: float = Field(30.0, gt=0,
+                                     description="an HTTP client that stops reading is dropped [s]")
+    max_answer_bytes: int = Field(
+        256 << 20, ge=1 << 20,
+        description="result arrays held by answers being sent, all clients (503 beyond) [bytes]")
+    run_seconds: float = Field(
+        5.0, gt=0, le=600,
+        description="wall time one simulation may take before it stops as aborted [s]")
+    run_work_base: float = Field(
+        2e4, gt=0, description="plant work (friction events, sub-steps) a run may spend at once")
+    run_work_per_sample: float = Field(
+        10.0, gt=0, description="plant work a run may spend per sample on average")
+    shutdown_grace: float = Field(5.0, gt=0, le=60,
+                                  description="how long open connections get to finish on SIGTERM [s]")
 
     # lab sessions (exercises, hand-ins, the instructor's view: README "Running a graded lab")
     data_dir: Path = Field(default_factory=lambda: _default_data_dir(),
