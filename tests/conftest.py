@@ -19,7 +19,6 @@ from tests.support.servers import WITH_VIEWER, LiveServer, live_server
 os.environ.setdefault("FLEXARM_DATA_DIR", tempfile.mkdtemp(prefix="flexarm-test-data-"))
 
 
-
 @pytest.fixture(scope="session")
 def client() -> Iterator[TestClient]:
     # a Host the allow-list knows (TestClient says "testserver" by default)

@@ -13,7 +13,7 @@ from fastapi import APIRouter, Header, Query, Request
 from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field
 
-from flexarm_core import ScenarioError
+from flexarm_core import Scenario, ScenarioError
 from flexarm_core import simulate as run
 
 from ..classlist import class_csv
@@ -23,8 +23,7 @@ from ..db.store import MAX_PAGE, NewSubmission
 from ..exercises import check, locked_changes
 from ..lab import FieldError
 from ..payloads import dumps
-from ..schemas import ScenarioModel, to_scenario
-from .common import check_limits, off_loop, settings_of
+from .common import check_limits, client_of, off_loop, settings_of
 from .exercises import lab_of
 
 router = APIRouter(prefix="/api/v1", tags=["lab"])
@@ -38,7 +37,9 @@ class SubmissionRequest(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
     exercise: str = Field(..., max_length=EXERCISE_ID_LEN)
     student: str = Field(..., max_length=4 * STUDENT_LEN)  # the real limit is checked below
-    scenario: ScenarioModel
+    # validated by the core (Scenario.from_dict, errors named by field): the one definition that
+    # always matches the exercises' own bases (Scenario.to_dict), whatever fields the core adds
+    scenario: dict[str, Any] = Field(..., description="a Scenario (SPEC 5), as for /simulate")
     student_key: str | None = Field(None, pattern=KEY_PATTERN)
 
 
@@ -73,8 +74,7 @@ async def submit(request: Request, body: SubmissionRequest) -> Response:
     the next hand-ins: `GET /api/v1/submissions/mine` lists this student's own."""
     settings = settings_of(request)
     lab = lab_of(request)
-    client = request.client.host if request.client else "unknown"
-    wait = lab.rate.acquire(client)
+    wait = lab.rate.acquire(client_of(request))  # the peer, or the trusted proxy's client
     if wait > 0:
         raise FieldError(429, None, f"too many hand-ins from this computer: at most "
                          f"{settings.submission_rate} per {settings.submission_window:g} s; "
@@ -85,7 +85,7 @@ async def submit(request: Request, body: SubmissionRequest) -> Response:
     if ex is None:
         raise FieldError(422, "exercise", f"no exercise {body.exercise!r} (GET /api/v1/exercises)")
     try:
-        sc = check_limits(to_scenario(body.scenario), settings)
+        sc = check_limits(Scenario.from_dict(body.scenario), settings)
     except ScenarioError as e:
         raise FieldError(422, f"scenario.{e.field}", e.message) from None
     changed = locked_changes(ex, sc)

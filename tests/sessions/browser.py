@@ -11,8 +11,8 @@ from typing import Any
 import pytest
 
 from app.settings import Settings
-from tests.conftest import LiveServer
-from tests.dashboard.server import ROOT, chromium_path, in_ci, launch_chromium
+from tests.support.browser import chromium_path, in_ci, launch_chromium
+from tests.support.servers import ROOT, LiveServer
 
 TOKEN = "instructor-secret-browser"
 INSTRUCTOR_HTML = ROOT / "app" / "static" / "instructor.html"

@@ -15,7 +15,7 @@ from fastapi.testclient import TestClient
 
 from app.main import create_app
 from app.settings import Settings
-from tests.conftest import live_server
+from tests.support.servers import live_server
 
 TOKEN = "instructor-secret-1"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -25,7 +25,7 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 def lab(tmp_path: Path) -> Iterator[TestClient]:
     settings = Settings(database_url=f"sqlite:///{tmp_path / 'lab.sqlite3'}",
                         instructor_token=TOKEN, submission_rate=1000)
-    with TestClient(create_app(settings, with_viewer=False)) as c:
+    with TestClient(create_app(settings, with_viewer=False), base_url="http://127.0.0.1") as c:
         yield c
 
 
@@ -109,7 +109,7 @@ def test_class_list_needs_the_token(lab: TestClient) -> None:
 
 def test_without_a_token_the_instructor_view_is_off(tmp_path: Path) -> None:
     settings = Settings(database_url=f"sqlite:///{tmp_path / 'x.sqlite3'}")
-    with TestClient(create_app(settings, with_viewer=False)) as c:
+    with TestClient(create_app(settings, with_viewer=False), base_url="http://127.0.0.1") as c:
         assert c.get("/instructor").status_code == 404
         assert c.get("/api/v1/submissions").status_code == 401
         r = c.get("/api/v1/submissions", headers={"Authorization": "Bearer anything"})
@@ -192,7 +192,7 @@ def test_a_bad_exercise_file_is_reported_by_the_server_and_the_rest_load(tmp_pat
                                  'free = ["controller.outer_pole"]\n[base]\n[[criteria]]\n'
                                  'metric = "settle_after_move"\nop = "<="\nvalue = 1.0\n')
     settings = Settings(database_url=f"sqlite:///{tmp_path / 'x.sqlite3'}", exercises_dir=d)
-    with TestClient(create_app(settings, with_viewer=False)) as c:
+    with TestClient(create_app(settings, with_viewer=False), base_url="http://127.0.0.1") as c:
         ids = [e["id"] for e in c.get("/api/v1/exercises").json()]
         assert "mine" in ids and "broken" not in ids and "windup" in ids
         rep = c.get("/api/v1/exercises/report").json()

@@ -18,7 +18,7 @@ from app.db.migrate import downgrade
 from app.db.models import Base
 from app.db.store import NewSubmission
 from app.exercises import load_catalog
-from tests.conftest import live_server
+from tests.support.servers import live_server
 
 TOKEN = "instructor-secret-1"
 
