@@ -24,8 +24,9 @@ export function buildControls() {
       row.innerHTML = `
         <div class="ctl-head">
           <label for="${id}" title="${def.help}">${def.label}</label>
-          <span class="ctl-num"><input type="number" data-num="${def.path}" aria-label="${def.label} [${def.unit}]" step="any" /><span class="unit">${def.unit}</span></span>
+          <span class="ctl-num"><input type="number" data-num="${def.path}" aria-label="${def.label} [${def.unit}]" aria-describedby="${id}-why" step="any" /><span class="unit">${def.unit}</span></span>
         </div>
+        <p class="invalid-reason" id="${id}-why" aria-live="polite"></p>
         <input type="range" id="${id}" name="${def.path}" min="${def.min}" max="${def.max}" step="${def.step}" title="${def.help}" />`;
       sec.appendChild(row);
       const range = /** @type {HTMLInputElement} */ (row.querySelector('input[type=range]'));
@@ -103,6 +104,14 @@ export function boundsText(b) {
   return parts.join(' and ');
 }
 
+function clearInvalid(el) {
+  if (!el) return;
+  el.row.classList.remove('invalid');
+  el.num.setAttribute('aria-invalid', 'false');
+  const reason = el.row.querySelector('.invalid-reason');
+  if (reason) reason.textContent = '';
+}
+
 export function onNumber(path) {
   const el = ctlEls[path];
   const raw = el.num.value;
@@ -110,7 +119,12 @@ export function onNumber(path) {
   const b = boundsOf(path) ?? {};
   const ok = withinBounds(v, b);
   el.row.classList.toggle('invalid', !ok);
-  el.num.title = ok ? '' : `must be ${boundsText(b) || 'a number'}; the last valid value (${formatValue(path, state.values[path])}) is used`;
+  // the reason as text next to the field (aria-describedby), not only a pink box or a tooltip
+  const why = ok ? '' : `${el.def.label} must be ${boundsText(b) || 'a number'}; the last valid value (${formatValue(path, state.values[path])}) is used`;
+  el.num.title = why;
+  el.num.setAttribute('aria-invalid', String(!ok));
+  const reason = el.row.querySelector('.invalid-reason');
+  if (reason) reason.textContent = why;
   if (!ok) return;
   onControl(path, v, 'num');
 }
@@ -118,7 +132,7 @@ export function onNumber(path) {
 export function onControl(path, value, from) {
   if (typeof value === 'number' && !Number.isFinite(value)) return;
   if (state.values[path] === value && from === 'num') {
-    ctlEls[path]?.row.classList.remove('invalid');
+    clearInvalid(ctlEls[path]);
     return; // a `change` after the `input` events: nothing new to run
   }
   state.values[path] = value;
@@ -149,7 +163,7 @@ export function syncControls(skipRange = null, skipNum = null) {
     if (def.path !== skipRange) el.range.value = String(v);
     if (def.path !== skipNum) {
       el.num.value = formatValue(def.path, v);
-      el.row.classList.remove('invalid');
+      clearInvalid(el);
     }
   }
   const locked = state.lockMass;

@@ -19,7 +19,7 @@ import { TimePlots } from './plots.js';
 import { api } from './api.js';
 import { applyFieldBounds, applyPreset, buildControls, fillPresets, syncControls } from './controlpanel.js';
 import { buildDisturbances } from './disturbances.js';
-import { buildMetricRows, clearBaseline, pin, showView } from './panels.js';
+import { buildMetricRows, clearBaseline, installTabKeys, pin, showView } from './panels.js';
 import { ctx, run, scenario, state } from './state.js';
 import { exportCsv, exportJson, restoreFromUrl, share, shareUrl } from './sharing.js';
 import { exposeState, noteTabId } from './testhooks.js';
@@ -68,6 +68,7 @@ async function boot() {
   ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConn });
 
   $$('[data-view]').forEach((b) => b.addEventListener('click', () => showView(b.dataset.view)));
+  installTabKeys($('[role=tablist]'));
   $('[data-action="reset"]').addEventListener('click', () => {
     state.lockMass = false;
     applyPreset('paper');

@@ -121,8 +121,30 @@ export function clearBaseline() {
 }
 
 export function showView(name) {
-  $$('[data-view]').forEach((b) => b.setAttribute('aria-selected', String(b.dataset.view === name)));
+  $$('[data-view]').forEach((b) => {
+    b.setAttribute('aria-selected', String(b.dataset.view === name));
+    b.tabIndex = b.dataset.view === name ? 0 : -1; // roving tabindex (ARIA tab pattern)
+  });
   $$('[data-panel]').forEach((p) => (p.hidden = p.dataset.panel !== name));
   ctx.analysis.setVisible(name === 'analysis');
   if (name === 'response') ctx.plots.resize();
+}
+
+/** ARIA tab pattern on the view tabs: arrows move and select (wrapping), Home/End jump. */
+export function installTabKeys(tablist) {
+  tablist.addEventListener('keydown', (ev) => {
+    const tabs = /** @type {HTMLElement[]} */ ([...tablist.querySelectorAll('[role=tab]')]);
+    const i = tabs.indexOf(/** @type {HTMLElement} */ (document.activeElement));
+    if (i < 0) return;
+    const k = ev.key;
+    let j = -1;
+    if (k === 'ArrowRight' || k === 'ArrowDown') j = (i + 1) % tabs.length;
+    else if (k === 'ArrowLeft' || k === 'ArrowUp') j = (i - 1 + tabs.length) % tabs.length;
+    else if (k === 'Home') j = 0;
+    else if (k === 'End') j = tabs.length - 1;
+    if (j < 0) return;
+    ev.preventDefault();
+    showView(tabs[j].dataset.view);
+    tabs[j].focus();
+  });
 }

@@ -21,6 +21,30 @@ function axisSize(u, values, axisIdx, cycleNum) {
   return Math.ceil(longest * 7) + 22;
 }
 
+/** Key values of a plot as a sentence (its text alternative): per series, final, min and max. */
+export function describePlot(spec, d) {
+  const t = d[0];
+  if (!t || !t.length) return `${spec.title}: no run yet`;
+  const parts = [];
+  spec.series.forEach((s, i) => {
+    const y = d[i + 1];
+    if (!y || !y.length) return;
+    let lo = Infinity;
+    let hi = -Infinity;
+    let last = null;
+    for (let k = 0; k < y.length; k++) {
+      const v = y[k];
+      if (v == null || !Number.isFinite(v)) continue;
+      if (v < lo) lo = v;
+      if (v > hi) hi = v;
+      last = v;
+    }
+    if (last == null) return;
+    parts.push(`${s.label}: final ${fmtNum(last, 4)}, min ${fmtNum(lo, 4)}, max ${fmtNum(hi, 4)} ${spec.unit}`);
+  });
+  return `${spec.title} over 0 to ${fmtNum(t[t.length - 1], 4)} s. ${parts.join('; ')}.`;
+}
+
 export class TimePlots {
   /** @param {HTMLElement} root */
   constructor(root) {
@@ -36,7 +60,11 @@ export class TimePlots {
       const card = document.createElement('section');
       card.className = 'plot-card';
       card.dataset.plot = spec.key;
-      card.innerHTML = `<header><h3>${spec.title}</h3><span class="fig">${spec.fig}</span><span class="unit">[${spec.unit}]</span></header><div class="plot-body"></div>`;
+      // the canvas has a text alternative: its key values, rewritten on every redraw
+      card.setAttribute('role', 'img');
+      card.setAttribute('aria-label', `${spec.title} [${spec.unit}]`);
+      card.setAttribute('aria-describedby', `plot-alt-${spec.key}`);
+      card.innerHTML = `<header><h3>${spec.title}</h3><span class="fig">${spec.fig}</span><span class="unit">[${spec.unit}]</span></header><div class="plot-body"></div><p class="sr-only" id="plot-alt-${spec.key}">no run yet</p>`;
       root.appendChild(card);
       const body = /** @type {HTMLElement} */ (card.querySelector('.plot-body'));
       const u = new uPlot(this._opts(spec, body.clientWidth || 600), plotData(spec, this._ctx), body);
@@ -124,6 +152,8 @@ export class TimePlots {
     try {
       for (const p of this.plots) {
         const d = plotData(p.spec, this._ctx);
+        const alt = p.card.querySelector('.sr-only');
+        if (alt) alt.textContent = describePlot(p.spec, d);
         p.u.batch(() => {
           p.u.setData(d, true);
           if (this.zoom) p.u.setScale('x', this.zoom);
