@@ -12,6 +12,8 @@ from tests.dashboard.conftest import SCREENSHOTS, WAIT_MS, Page, _unavailable
 from tests.support.servers import ROOT
 
 AXE = ROOT / "frontend" / "node_modules" / "axe-core" / "axe.min.js"
+INVALID = ("() => document.querySelector('input[data-num=\"controller.outer_pole\"]')"
+           ".getAttribute('aria-invalid')")
 LAYOUTS = {"phone": (390, 844), "tablet": (1024, 768), "laptop": (1440, 900)}
 
 
@@ -29,7 +31,8 @@ def axe_serious(p: Page) -> list[dict[str, Any]]:
             const r = await window.axe.run(document, {resultTypes: ['violations']});
             return r.violations.filter(v => v.impact === 'serious' || v.impact === 'critical')
               .map(v => ({id: v.id, impact: v.impact, help: v.help,
-                          nodes: v.nodes.slice(0, 5).map(n => n.target.join(' ') + ' :: ' + n.failureSummary)}));
+                          nodes: v.nodes.slice(0, 5)
+                            .map(n => n.target.join(' ') + ' :: ' + n.failureSummary)}));
         }"""
     )
 
@@ -43,7 +46,8 @@ def test_axe_analysis_view(dash: Page) -> None:
     dash.page.click('[role="tab"][data-view="analysis"]')
     # the analysis of this run rendered: its stability verdict is filled in
     dash.page.wait_for_function(
-        "() => { const e = document.querySelector('[data-actuator=stable]'); return e && e.textContent.trim() !== '—'; }",
+        "() => { const e = document.querySelector('[data-actuator=stable]');"
+        " return e && e.textContent.trim() !== '—'; }",
         timeout=WAIT_MS,
     )
     bad = axe_serious(dash)
@@ -92,7 +96,8 @@ def test_focus_is_visible_and_3d_frame_is_one_tab_stop(dash: Page) -> None:
     pg.keyboard.press("Shift+Tab")
     pg.keyboard.press("Tab")
     style = pg.evaluate(
-        "() => { const s = getComputedStyle(document.activeElement); return [s.outlineStyle, s.outlineWidth]; }"
+        "() => { const s = getComputedStyle(document.activeElement);"
+        " return [s.outlineStyle, s.outlineWidth]; }"
     )
     assert style[0] != "none" and float(style[1].rstrip("px")) >= 2, style
 
@@ -103,7 +108,7 @@ def test_invalid_value_reason_is_text(dash: Page) -> None:
     box.fill("-5")
     box.dispatch_event("change")
     pg.wait_for_function(
-        "() => document.querySelector('input[data-num=\"controller.outer_pole\"]').getAttribute('aria-invalid') === 'true'",
+        INVALID + " === 'true'",
         timeout=WAIT_MS,
     )
     ids = (box.get_attribute("aria-describedby") or "").split()
@@ -115,7 +120,7 @@ def test_invalid_value_reason_is_text(dash: Page) -> None:
     box.fill("12")
     box.dispatch_event("change")
     pg.wait_for_function(
-        "() => document.querySelector('input[data-num=\"controller.outer_pole\"]').getAttribute('aria-invalid') !== 'true'",
+        INVALID + " !== 'true'",
         timeout=WAIT_MS,
     )
 
@@ -125,7 +130,8 @@ def test_plots_have_text_alternatives(dash: Page) -> None:
     alts = pg.evaluate(
         "() => [...document.querySelectorAll('[data-plot]')].map(p => {"
         " const id = p.getAttribute('aria-describedby'); const d = id && document.getElementById(id);"
-        " return {role: p.getAttribute('role'), label: p.getAttribute('aria-label'), desc: d ? d.textContent : ''}; })"
+        " return {role: p.getAttribute('role'), label: p.getAttribute('aria-label'),"
+        " desc: d ? d.textContent : ''}; })"
     )
     assert len(alts) >= 3
     for a in alts:
@@ -136,7 +142,8 @@ def test_plots_have_text_alternatives(dash: Page) -> None:
     dash.set_slider("reference.moves.0.to", 0.5)
     dash.wait_run(prev)
     pg.wait_for_function(
-        "prev => { const p = document.querySelector('[data-plot]'); const d = document.getElementById(p.getAttribute('aria-describedby'));"
+        "prev => { const p = document.querySelector('[data-plot]');"
+        " const d = document.getElementById(p.getAttribute('aria-describedby'));"
         " return d.textContent !== prev; }", arg=first, timeout=WAIT_MS,
     )
 
@@ -154,7 +161,8 @@ def test_layouts(browser: Any, server_url: str, name: str) -> None:
         p.wait_run()
         geo = p.page.evaluate(
             "() => ({sw: document.scrollingElement.scrollWidth, iw: innerWidth,"
-            " plots: [...document.querySelectorAll('[data-plot] canvas')].map(c => c.getBoundingClientRect().height),"
+            " plots: [...document.querySelectorAll('[data-plot] canvas')]"
+            ".map(c => c.getBoundingClientRect().height),"
             " sidebar: document.querySelector('.sidebar').getBoundingClientRect().width,"
             " main: document.querySelector('main').getBoundingClientRect().width})"
         )
