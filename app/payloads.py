@@ -39,11 +39,6 @@ def dumps(obj: Any) -> bytes:
     return orjson.dumps(obj, option=_JSON_OPTS)
 
 
-def _tf(tf: Any) -> dict[str, list[float]]:
-    return {"num": [float(v) for v in np.atleast_1d(np.squeeze(tf.num[0][0]))],
-            "den": [float(v) for v in np.atleast_1d(np.squeeze(tf.den[0][0]))]}
-
-
 def _cplx(v: np.ndarray) -> list[list[float | None]]:
     return [[_f(z.real), _f(z.imag)] for z in np.asarray(v, dtype=complex)]
 
@@ -128,25 +123,33 @@ def map_payload(m: PoleMap) -> dict[str, Any]:
             "spectral_radius": m.spectral_radius}
 
 
+def _poly(num: Any, den: Any) -> dict[str, list[float]]:
+    return {"num": [float(v) for v in num], "den": [float(v) for v in den]}
+
+
 @lru_cache(maxsize=1024)
 def _design_part(d: GPIDesign) -> dict[str, Any]:
-    """Everything that depends on the design alone (the design view's margins: cached)."""
+    """Everything that depends on the design alone, in closed form from its gains and its
+    discrete coefficients (no python-control: this runs for every streamed run)."""
+    g2, g1, g0 = d.gamma
+    a3, a2, a1, a0 = d.alpha
+    bo, ao, bi, ai = d.discrete_coefficients()
     return {
         "omega0": d.omega0, "w2": d.w2, "A": d.A, "B": d.B,
-        "gains": {"gamma_2": d.gamma[0], "gamma_1": d.gamma[1], "gamma_0": d.gamma[2],
-                  "alpha_3": d.alpha[0], "alpha_2": d.alpha[1], "alpha_1": d.alpha[2],
-                  "alpha_0": d.alpha[3]},
-        "outer": _tf(d.outer), "inner": _tf(d.inner),
+        "gains": {"gamma_2": g2, "gamma_1": g1, "gamma_0": g0,
+                  "alpha_3": a3, "alpha_2": a2, "alpha_1": a1, "alpha_0": a0},
+        "outer": _poly([g1, g0], [1.0, g2]), "inner": _poly([a2, a1, a0], [1.0, a3, 0.0]),
         "theta_m_ff": 1.0 / d.w2, "uc_ff": {"accel": 1.0 / d.A, "vel": d.B / d.A},
-        "margins": _design_view(d),
-        "discrete": {"method": d.method, "dt": d.sample_time, "outer": _tf(d.outer_d),
-                     "inner": _tf(d.inner_d)},
+        "discrete": {"method": d.method, "dt": d.sample_time, "outer": _poly(bo, ao),
+                     "inner": _poly(bi, ai)},
         "design_poles": {"outer": _cplx(np.full(3, -d.a)), "inner": _cplx(np.full(4, -d.p))},
     }
 
 
-def design_payload(sc: Scenario) -> dict[str, Any]:
-    """SPEC 5 /design: gains, transfer functions (highest power first), poles and margins."""
+def stream_design_payload(sc: Scenario) -> dict[str, Any]:
+    """The design as a stream's ``started`` frame carries it: gains, both controllers, the
+    feedforwards and the poles, all closed form (tens of microseconds). The design view's
+    margins (milliseconds per new design) are /design's and /analysis's, not every run's."""
     d = design_gpi(sc.plant, sc.controller, sc.sample_time)
     out = dict(_design_part(d))
     z = sampled_poles_fast(sc)
@@ -154,6 +157,13 @@ def design_payload(sc: Scenario) -> dict[str, Any]:
                     "spectral_radius": float(np.max(np.abs(z)))}
     out["true_omega0"] = sc.plant.omega0
     out["flexural_rigidity"] = sc.plant.flexural_rigidity
+    return out
+
+
+def design_payload(sc: Scenario) -> dict[str, Any]:
+    """SPEC 5 /design: gains, transfer functions (highest power first), poles and margins."""
+    out = stream_design_payload(sc)
+    out["margins"] = _design_view(design_gpi(sc.plant, sc.controller, sc.sample_time))
     return out
 
 
@@ -190,7 +200,7 @@ def encode_stream(sc: Scenario, run_id: str | int, chunk: int, cancel: Any = Non
     r = run_simulation(sc, cancel, budget=budget, seconds=seconds)
     n = int(r.signals.shape[1])
     frames = [dumps({"type": "started", "id": run_id, "n": n, "dt": sc.sample_time,
-                     "format": fmt, "signals": list(SIGNALS), "design": design_payload(sc)})]
+                     "format": fmt, "signals": list(SIGNALS), "design": stream_design_payload(sc)})]
     if fmt == "binary":
         frames.extend(run_frames(run_id, SIGNALS, r.signals, chunk))
     else:
