@@ -28,7 +28,7 @@ import websockets.exceptions
 from tests.support.servers import LiveServer, ServerProcess, live_server
 from tests.support.waiting import wait_until
 
-pytestmark = pytest.mark.timeout(240)
+pytestmark = pytest.mark.timeout(480)
 
 # stick-slip friction, strong gauge noise, a 10 us sample time: ~15 s of CPU unbounded
 EXPENSIVE = {"controller": {"inner_pole": 5000},

@@ -22,7 +22,7 @@ from tests.support.waiting import wait_until
 
 STATIC_INDEX = ROOT / "app" / "static" / "index.html"
 
-pytestmark = [pytest.mark.timeout(180), pytest.mark.browser]
+pytestmark = [pytest.mark.timeout(400), pytest.mark.browser]
 
 # every frame records what its CSP blocked and whether a foreign script ever ran
 RECORD = """

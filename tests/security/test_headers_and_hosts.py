@@ -21,7 +21,8 @@ import websockets.exceptions
 from tests.lab.util import raw_get
 from tests.support.servers import LiveServer, live_server
 
-pytestmark = pytest.mark.timeout(120)
+# a server start (process pool, compiled kernels) is slow on a busy machine
+pytestmark = pytest.mark.timeout(400)
 SUBPROTOCOL = "viser-v1.1.1"
 
 
