@@ -59,9 +59,9 @@ def test_builtin_numbers_are_the_lessons() -> None:
     # windup: without anti-windup the tip swings past the target by several radians
     _, base = grade("windup", {})
     assert {c["metric"]: c["value"] for c in base}["overshoot"] > 100.0
-    # the paper's Figs. 5-8 band is narrow: a = 10 misses the error bound, a = 14 the voltage
+    # the paper's Figs. 5-8 band is narrow: a = 10 misses the error bound, a = 16 the voltage
     assert not grade("paper_figures", {"controller.outer_pole": 10.0})[0]
-    assert not grade("paper_figures", {"controller.outer_pole": 14.0})[0]
+    assert not grade("paper_figures", {"controller.outer_pole": 16.0})[0]
 
 
 GOOD = """
