@@ -124,7 +124,10 @@ class Presets(BaseModel):
 
 
 class Health(BaseModel):
-    status: Literal["ok"]
+    status: Literal["starting", "ok", "failed"] = Field(
+        description="starting: the simulation kernels are compiling (the API answers 503); ok: ready")
+    detail: str | None = Field(None, description="what the server is doing, while not ok")
+    startup_seconds: float | None = Field(None, description="how long the kernels took to be ready [s]")
     version: str
     viewer: dict[str, Any]
     jobs: int

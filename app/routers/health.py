@@ -1,4 +1,5 @@
-"""Liveness."""
+"""Liveness and readiness: /healthz answers from the first moment; ``status`` is "starting" while
+the simulation kernels compile (app/startup.py), then "ok" ("failed" if they could not build)."""
 
 from __future__ import annotations
 
@@ -14,8 +15,10 @@ from ..schemas import Health
 router = APIRouter(tags=["health"])
 
 
-@router.get("/healthz", response_model=Health)
+@router.get("/healthz", response_model=Health, response_model_exclude_none=True)
 async def healthz(request: Request, jobs: JobsDep, viewer: ViewerDep) -> dict[str, Any]:
-    return {"status": "ok", "version": __version__,
-            "viewer": viewer.stats() if viewer is not None else {},
-            "jobs": jobs.running(), "streams": request.app.state.streams}
+    st = request.app.state
+    startup = st.startup
+    return {"status": startup.status, "detail": startup.detail, "startup_seconds": startup.seconds,
+            "version": __version__, "viewer": viewer.stats() if viewer is not None else {},
+            "jobs": jobs.running(), "streams": st.streams}
