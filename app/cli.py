@@ -1,4 +1,7 @@
-"""`flexarm` (also `python -m app`): serve, simulate, batch, design."""
+"""`flexarm` (also `python -m app`): serve, simulate, batch, design.
+
+Every error is one line on stderr (``error: <what>``) and a non-zero exit: 2 for bad input (a
+file, a field, an option), 1 for anything else. FLEXARM_DEBUG=1 shows the traceback instead."""
 
 from __future__ import annotations
 
@@ -9,6 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+import typer.core
 
 # OpenBLAS's thread pool turns the tiny (<= 8x8) solves of every controller design (c2d in
 # python-control -> scipy.linalg.solve) into waits for its worker threads whenever the cores are
@@ -18,33 +22,84 @@ import typer
 # command imports them lazily). An explicit setting wins.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+
+def _plain_usage_name(self: typer.core.TyperArgument) -> str:
+    name = self.metavar or self.display_name_raw
+    name = name if self.required else f"[{name}]"
+    return f"{name}..." if self.nargs != 1 else name
+
+
+# Typer (0.29) writes a required argument as `{scenario}` on the usage line and a `<path>` type
+# beside it in the help: argument metavars are given below, so show them as they are (the
+# click convention, `SCENARIO.json` / `[SCENARIO.json]`). tests/app/test_cli.py checks the text.
+typer.core.TyperArgument._usage_display_name = _plain_usage_name  # type: ignore[method-assign]
+typer.core.TyperArgument.display_type_rich = lambda self, ctx: None  # type: ignore[method-assign]
+
+# plain help (no rich boxes, no `<bool>` type column), usage lines with real metavars
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  pretty_exceptions_enable=False,
                   help="GPI control lab for a single-link flexible arm.")
+
+
+class CliError(Exception):
+    """Bad input: reported as one line, exit status 2."""
 
 
 def _load(path: Path) -> Any:
     try:
-        return json.loads(path.read_text())
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise typer.BadParameter(f"{path}: no such file") from None
+        raise CliError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise CliError(f"{path}: is a directory, not a JSON file") from None
+    except UnicodeDecodeError:
+        raise CliError(f"{path}: not a text (UTF-8) file") from None
+    except OSError as e:
+        raise CliError(f"{path}: cannot read ({e.strerror or e})") from None
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as e:
-        raise typer.BadParameter(f"{path}: malformed JSON ({e})") from None
+        raise CliError(f"{path}: malformed JSON ({e})") from None
+
+
+def _write(output: Path, text: str) -> None:
+    try:
+        output.write_text(text)
+    except IsADirectoryError:
+        raise CliError(f"{output}: is a directory; give a file name for the CSV") from None
+    except FileNotFoundError:
+        raise CliError(f"{output}: no such directory {str(output.parent)!r}") from None
+    except OSError as e:
+        raise CliError(f"{output}: cannot write ({e.strerror or e})") from None
+
+
+def _check_output(output: Path | None) -> None:
+    """Refuse an output path that cannot be written before any work is done."""
+    if output is None:
+        return
+    if output.is_dir():
+        raise CliError(f"{output}: is a directory; give a file name for the CSV")
+    if not output.parent.is_dir():
+        raise CliError(f"{output}: no such directory {str(output.parent)!r}")
 
 
 def _fail(msg: str) -> None:
-    typer.echo(f"error: {msg}", err=True)
-    raise typer.Exit(2)
+    raise CliError(msg)
 
 
 @app.command()
 def serve(
-    host: Annotated[str | None,
-                    typer.Option(help="bind address [env FLEXARM_HOST, default 127.0.0.1]")] = None,
-    port: Annotated[int | None, typer.Option(help="port [env FLEXARM_PORT, default 8000]")] = None,
-    log_level: Annotated[str, typer.Option(help="uvicorn log level")] = "info",
+    host: Annotated[str | None, typer.Option(
+        metavar="ADDRESS",
+        help="bind address (env FLEXARM_HOST; default 127.0.0.1, 0.0.0.0 for a LAN)")] = None,
+    port: Annotated[int | None, typer.Option(
+        metavar="PORT", help="port (env FLEXARM_PORT; default 8000)")] = None,
+    log_level: Annotated[str, typer.Option(
+        metavar="LEVEL", help="uvicorn log level: critical, error, warning, info, debug")] = "info",
 ) -> None:
     """Start the dashboard and API (one process, one port; the 3D view rides on it)."""
     import uvicorn
+    from pydantic import ValidationError
 
     from .main import create_app
     from .settings import Settings
@@ -54,8 +109,16 @@ def serve(
         overrides["host"] = host
     if port is not None:
         overrides["port"] = port
-    settings = Settings(**overrides)
-    application = create_app(settings)
+    try:
+        settings = Settings(**overrides)
+    except ValidationError as e:
+        err = e.errors()[0]
+        raise CliError(f"{'.'.join(map(str, err['loc'])) or 'settings'}: {err['msg']}") from None
+    if log_level.lower() not in ("critical", "error", "warning", "info", "debug", "trace"):
+        raise CliError(f"--log-level: must be critical, error, warning, info or debug, got {log_level!r}")
+    _check_bind(settings.host, settings.port)
+    # the server answers at once; /healthz says "starting" while the kernels compile
+    application = create_app(settings, warm_in_background=True)
     typer.echo(f"flexarm dashboard on http://{settings.host}:{settings.port}", err=True)
     # one worker: the 3D viewer and the jobs live in this process
     uvicorn.run(application, host=settings.host, port=settings.port, log_level=log_level,
@@ -65,8 +128,10 @@ def serve(
 
 @app.command()
 def simulate(
-    scenario: Annotated[Path, typer.Argument(help="scenario JSON (every field optional)")],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout)")] = None,
+    scenario: Annotated[Path, typer.Argument(metavar="SCENARIO.json",
+                                             help="scenario JSON (every field optional)")],
+    output: Annotated[Path | None, typer.Option("-o", "--output", metavar="FILE.csv",
+                                                help="CSV file (default: stdout)")] = None,
 ) -> None:
     """Simulate one scenario; write the signals as CSV and print the metrics."""
     from flexarm_core import Scenario, ScenarioError
@@ -74,6 +139,7 @@ def simulate(
 
     from .payloads import result_csv
 
+    _check_output(output)
     try:
         sc = Scenario.from_dict(_load(scenario))
     except ScenarioError as e:
@@ -83,21 +149,25 @@ def simulate(
     if output is None:
         sys.stdout.write(text)
     else:
-        output.write_text(text)
+        _write(output, text)
     typer.echo(json.dumps(r.metrics, indent=2), err=True)
 
 
 @app.command()
 def batch(
     sweep: Annotated[Path, typer.Argument(
-        help='{"base": {...}, "sweep": {"plant.tip_mass": [..]}, "mode": "grid"}')],
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="CSV file (default: stdout)")] = None,
+        metavar="SWEEP.json",
+        help='a JSON object: {"base": {...scenario...}, "sweep": {"plant.tip_mass": [0.03, 0.06]}, '
+             '"mode": "grid"} (grid: every combination; zip: element-wise)')],
+    output: Annotated[Path | None, typer.Option("-o", "--output", metavar="FILE.csv",
+                                                help="CSV file (default: stdout)")] = None,
 ) -> None:
     """Run a sweep (grid or zip over field paths) with a progress bar; write one CSV row per run."""
     from flexarm_core import Scenario, ScenarioError, batch_metrics
 
     from .jobs import CHUNK, Job, expand
 
+    _check_output(output)
     data = _load(sweep)
     if not isinstance(data, dict):
         _fail("sweep file: must be a JSON object with base, sweep and mode")
@@ -129,17 +199,19 @@ def batch(
     if output is None:
         sys.stdout.write(text)
     else:
-        output.write_text(text)
+        _write(output, text)
         typer.echo(f"{job.total} runs -> {output}", err=True)
 
 
 @app.command()
 def design(
-    scenario: Annotated[Path | None, typer.Argument(help="scenario JSON (default: the paper's)")] = None,
-    outer_pole: Annotated[float | None, typer.Option(help="a [rad/s]")] = None,
-    inner_pole: Annotated[float | None, typer.Option(help="p [rad/s]")] = None,
-    design_tip_mass: Annotated[float | None, typer.Option(help="assumed tip mass [kg]")] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="the /api/v1/design payload")] = False,
+    scenario: Annotated[Path | None, typer.Argument(metavar="SCENARIO.json",
+                                                    help="scenario JSON (default: the paper's)")] = None,
+    outer_pole: Annotated[float | None, typer.Option(metavar="A", help="outer pole a [rad/s]")] = None,
+    inner_pole: Annotated[float | None, typer.Option(metavar="P", help="inner pole p [rad/s]")] = None,
+    design_tip_mass: Annotated[float | None, typer.Option(metavar="KG",
+                                                          help="tip mass the design assumes [kg]")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print the /api/v1/design payload")] = False,
 ) -> None:
     """Print the two GPI controllers in the paper's form, (29)-(32)."""
     from flexarm_core import Scenario, ScenarioError, design_gpi
@@ -171,6 +243,24 @@ def design(
                f"outer {_dtf(d.outer_d)}; inner {_dtf(d.inner_d)}")
 
 
+def _check_bind(host: str, port: int) -> None:
+    """A taken port or an address not on this machine, as one line before anything starts
+    (uvicorn would log it over several lines after the app is built)."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as e:
+        raise CliError(f"--host: cannot resolve {host!r} ({e.strerror})") from None
+    family, _, _, _, addr = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn does
+        try:
+            s.bind(addr)
+        except OSError as e:
+            raise CliError(f"cannot listen on {host}:{port}: {e.strerror or e}") from None
+
+
 def _sgn(v: float) -> str:
     return "-" if v < 0 else "+"
 
@@ -183,8 +273,33 @@ def _dtf(tf: Any) -> str:
     return f"num {[float(f'{v:.6g}') for v in num]} den {[float(f'{v:.6g}') for v in den]}"
 
 
-def main() -> None:
-    app()
+def main(argv: list[str] | None = None) -> None:
+    """Run the command line; every error ends as one line on stderr and a non-zero exit."""
+    debug = os.environ.get("FLEXARM_DEBUG", "").lower() in ("1", "true", "yes")
+    try:
+        code = app(args=argv, prog_name="flexarm", standalone_mode=False)
+    except CliError as e:
+        _error(str(e), 2)
+    except typer.TyperException as e:  # typer's (vendored click's) usage and parameter errors
+        ctx = getattr(e, "ctx", None)
+        if type(e).__name__ == "NoArgsIsHelpError":  # `flexarm` alone: the overview
+            typer.echo(e.format_message(), err=True)
+            sys.exit(2)
+        hint = f" (see {ctx.command_path} --help)" if ctx is not None else ""
+        _error(f"{e.format_message()}{hint}", e.exit_code)
+    except (typer.Abort, KeyboardInterrupt):
+        _error("interrupted", 130)
+    except Exception as e:
+        if debug:
+            raise
+        _error(f"{type(e).__name__}: {e} (FLEXARM_DEBUG=1 shows where)", 1)
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+def _error(msg: str, code: int) -> None:
+    line = " ".join(msg.split())  # one line, whatever the message held
+    typer.echo(f"error: {line}", err=True)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -102,7 +102,7 @@ def test_every_cli_error_is_one_line_and_a_nonzero_exit(tmp_path):
     # usage errors: a missing argument, an unknown option, a bad number
     assert _one_line_error(cli("simulate"), "SCENARIO.json", "--help").count("error:") == 1
     _one_line_error(cli("simulate", str(ok), "--frobnicate"), "--frobnicate")
-    _one_line_error(cli("design", "--outer-pole", "fast"), "--outer-pole", "fast")
+    _one_line_error(cli("design", "--outer-pole", "fast"), "--outer-pole", "number")
     _one_line_error(cli("serve", "--port", "99999"), "port")
     _one_line_error(cli("serve", "--log-level", "loud"), "--log-level")
 
