@@ -9,6 +9,8 @@
 #   docker run -p 8000:8000 -e FLEXARM_MAX_STREAMS=64 -e FLEXARM_SIMULATE_WORKERS=4 flexarm
 # Run one container per machine (one uvicorn worker: the jobs and the 3D view live in-process).
 # tests/lab/test_rehearsal.py performs these same steps without Docker (wheel, fresh venv, serve).
+# The Python dependencies come from requirements.lock (every version pinned, every file's hash
+# checked; `make lock` regenerates it), the same lock `make install` uses.
 
 # ---------------------------------------------------------------- (a) the dashboard (Vite build)
 FROM node:22.12.0-bookworm-slim AS frontend
@@ -16,8 +18,9 @@ WORKDIR /src/frontend
 COPY frontend/package.json frontend/package-lock.json ./
 RUN npm ci --no-audit --no-fund
 COPY frontend/ ./
-# vite.config.js writes to ../app/static, i.e. /src/app/static
-RUN npm run build && test -f /src/app/static/index.html
+# vite.config.js writes to ../app/static, i.e. /src/app/static (with the API docs' assets)
+RUN npm run build && test -f /src/app/static/index.html \
+    && test -f /src/app/static/docs-assets/swagger-ui-bundle.js
 
 # ---------------------------------------------------------------- (b) the wheel, with the dashboard in it
 FROM python:3.11.11-slim-bookworm AS wheel
@@ -33,7 +36,22 @@ RUN pip wheel --no-cache-dir --no-deps --wheel-dir /dist . \
 names = zipfile.ZipFile(glob.glob('/dist/flexarm-*.whl')[0]).namelist(); \
 sys.exit(0 if 'app/static/index.html' in names else 'app/static/index.html is not in the wheel')"
 
-# ---------------------------------------------------------------- (c) the runtime: the wheel only
+# ---------------------------------------------------------------- (c) the environment: lock + wheel
+# A virtual environment without pip: the locked dependencies (--require-hashes: a changed file
+# fails the build), then the wheel alone (--no-deps: nothing unlocked sneaks in). The test suites
+# the packages ship are dropped (~60 MB); nothing else of this stage reaches the runtime.
+FROM python:3.11.11-slim-bookworm AS venv
+ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
+COPY requirements.lock /tmp/requirements.lock
+RUN --mount=type=bind,from=wheel,source=/dist,target=/wheels \
+    python -m venv --without-pip /opt/flexarm \
+    && pip --python /opt/flexarm/bin/python install --no-deps --require-hashes -r /tmp/requirements.lock \
+    && pip --python /opt/flexarm/bin/python install --no-deps /wheels/flexarm-*.whl \
+    && find /opt/flexarm/lib -depth -type d -name tests -path '*/site-packages/*/tests' \
+        -exec rm -rf {} + \
+    && /opt/flexarm/bin/python -c "import numpy, scipy, numba, control, viser, fastapi, app, flexarm_core"
+
+# ---------------------------------------------------------------- (d) the runtime: the environment only
 FROM python:3.11.11-slim-bookworm AS runtime
 # NUMBA_CACHE_DIR: numba's compiled kernels (~20-40 s to build) are cached there at image build
 # time; the directory belongs to the runtime user, so numba finds it writable and loads the cache
@@ -45,10 +63,9 @@ FROM python:3.11.11-slim-bookworm AS runtime
 # The listening address and port are CMD's (--host/--port win over FLEXARM_HOST/FLEXARM_PORT);
 # the other FLEXARM_* settings below are the defaults, spelled out to be overridden with -e
 # (FLEXARM_WS_DEFLATE=true compresses the run stream: 2.6x fewer bytes, far more server CPU).
-ENV PYTHONUNBUFFERED=1 \
+ENV PATH=/opt/flexarm/bin:$PATH \
+    PYTHONUNBUFFERED=1 \
     PYTHONDONTWRITEBYTECODE=1 \
-    PIP_NO_CACHE_DIR=1 \
-    PIP_DISABLE_PIP_VERSION_CHECK=1 \
     NUMBA_CACHE_DIR=/var/cache/flexarm/numba \
     OPENBLAS_NUM_THREADS=1 \
     MALLOC_ARENA_MAX=2 \
@@ -64,9 +81,8 @@ RUN groupadd --system --gid 10001 flexarm \
     && mkdir -p /var/cache/flexarm/numba \
     && chown -R 10001:10001 /var/cache/flexarm
 
-# only the wheel (and its dependencies from the index) go into this stage: no source tree
-RUN --mount=type=bind,from=wheel,source=/dist,target=/wheels \
-    pip install --no-cache-dir /wheels/flexarm-*.whl
+# only the environment goes into this stage: no source tree, no wheel, no pip cache
+COPY --from=venv /opt/flexarm /opt/flexarm
 
 USER 10001:10001
 WORKDIR /home/flexarm
@@ -77,10 +93,11 @@ f.sampled_poles_fast(f.Scenario())" \
     && test -n "$(find /var/cache/flexarm/numba -name '*.nbi' -print -quit)"
 
 EXPOSE 8000
+# healthy once /healthz says "ok" (it answers "starting" while the kernels load)
 HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \
-    CMD ["python", "-c", "import sys, urllib.request; \
+    CMD ["python", "-c", "import json, sys, urllib.request; \
 r = urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=4); \
-sys.exit(0 if r.status == 200 else 1)"]
+sys.exit(0 if json.load(r).get('status') == 'ok' else 1)"]
 # uvicorn handles SIGTERM itself (graceful shutdown, at most 5 s)
 STOPSIGNAL SIGTERM
 CMD ["flexarm", "serve", "--host", "0.0.0.0", "--port", "8000"]

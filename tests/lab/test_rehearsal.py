@@ -99,12 +99,15 @@ def test_the_wheel_installs_into_a_fresh_venv_and_serves_everything(tmp_path: Pa
     assert not any(n.startswith(("tests/", "frontend/", "benchmarks/")) for n in names)
     assert not any("__pycache__" in n or n.endswith((".nbi", ".nbc")) for n in names)
 
-    # (c) a fresh venv with the wheel and its dependencies, nothing else
+    # (c) a fresh venv with the locked dependencies (hashes checked) and the wheel, nothing else
     t0 = time.monotonic()
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", str(venv)], 120, home, env)
     py = venv / "bin" / "python"
-    _run([str(py), "-m", "pip", "install", "--quiet", str(wheels[0])], 400, home, env)
+    _run([str(py), "-m", "pip", "install", "--quiet", "--no-deps", "--require-hashes", "-r",
+          str(ROOT / "requirements.lock")], 900, home, env)
+    _run([str(py), "-m", "pip", "install", "--quiet", "--no-deps", str(wheels[0])], 400, home, env)
+    _run([str(py), "-m", "pip", "check"], 120, home, env)  # the lock holds every dependency
     timings["install"] = time.monotonic() - t0
     where = json.loads(_run([str(py), "-c", "import json, sys, app, flexarm_core, viser; print(json.dumps("
                              "[app.__file__, flexarm_core.__file__, viser.__file__, sys.path, sys.prefix]))"],
@@ -221,12 +224,15 @@ def test_the_dockerfile_does_what_this_rehearsal_does() -> None:
     text = (ROOT / "Dockerfile").read_text()
     joined = re.sub(r"\\\n", "", text)  # continuation lines, as Docker reads them
     froms = re.findall(r"^FROM\s+(\S+)", joined, re.M)
-    assert len(froms) == 3, froms  # frontend, wheel, runtime
+    assert len(froms) == 4, froms  # frontend, wheel, venv (lock + wheel), runtime
     for image in froms:
         _, _, tag = image.partition(":")
         assert tag and tag != "latest" and re.search(r"\d+\.\d+", tag), f"{image}: pin a versioned tag"
     assert "npm ci" in joined and "npm run build" in joined
     assert "pip wheel --no-cache-dir --no-deps" in joined
+    assert "COPY requirements.lock" in joined
+    assert "--no-deps --require-hashes -r /tmp/requirements.lock" in joined
+    assert "install --no-deps /wheels/flexarm-*.whl" in joined
     assert "COPY --from=frontend /src/app/static/ app/static/" in joined
     assert WARM in joined, "the image warms numba differently from WARM"
     assert re.search(r"^USER\s+10001", joined, re.M) and "NUMBA_CACHE_DIR=/var/cache/flexarm/numba" in joined
