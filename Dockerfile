@@ -18,9 +18,8 @@ WORKDIR /src/frontend
 COPY frontend/package.json frontend/package-lock.json ./
 RUN npm ci --no-audit --no-fund
 COPY frontend/ ./
-# vite.config.js writes to ../app/static, i.e. /src/app/static (with the API docs' assets)
-RUN npm run build && test -f /src/app/static/index.html \
-    && test -f /src/app/static/docs-assets/swagger-ui-bundle.js
+# vite.config.js writes to ../app/static, i.e. /src/app/static
+RUN npm run build && test -f /src/app/static/index.html
 
 # ---------------------------------------------------------------- (b) the wheel, with the dashboard in it
 FROM python:3.11.11-slim-bookworm AS wheel
@@ -78,8 +77,8 @@ ENV PATH=/opt/flexarm/bin:$PATH \
 RUN groupadd --system --gid 10001 flexarm \
     && useradd --system --no-log-init --uid 10001 --gid 10001 --create-home --home-dir /home/flexarm \
         --shell /usr/sbin/nologin flexarm \
-    && mkdir -p /var/cache/flexarm/numba \
-    && chown -R 10001:10001 /var/cache/flexarm
+    && mkdir -p /var/cache/flexarm/numba /var/lib/flexarm \
+    && chown -R 10001:10001 /var/cache/flexarm /var/lib/flexarm
 
 # only the environment goes into this stage: no source tree, no wheel, no pip cache
 COPY --from=venv /opt/flexarm /opt/flexarm
@@ -92,6 +91,10 @@ RUN python -c "import flexarm_core as f; f.simulate(); f.batch_metrics([f.Scenar
 f.sampled_poles_fast(f.Scenario())" \
     && test -n "$(find /var/cache/flexarm/numba -name '*.nbi' -print -quit)"
 
+# lab sessions: the hand-ins' SQLite database lives here (FLEXARM_DATA_DIR); keep it on a
+# volume so a new container keeps the class's work (or set FLEXARM_DATABASE_URL=postgresql://...)
+ENV FLEXARM_DATA_DIR=/var/lib/flexarm
+VOLUME ["/var/lib/flexarm"]
 EXPOSE 8000
 # healthy once /healthz says "ok" (it answers "starting" while the kernels load)
 HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \

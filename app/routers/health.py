@@ -21,4 +21,5 @@ async def healthz(request: Request, jobs: JobsDep, viewer: ViewerDep) -> dict[st
     startup = st.startup
     return {"status": startup.status, "detail": startup.detail, "startup_seconds": startup.seconds,
             "version": __version__, "viewer": viewer.stats() if viewer is not None else {},
-            "jobs": jobs.running(), "streams": st.streams}
+            "jobs": jobs.running(), "streams": st.streams, "requests": st.gate.in_flight(),
+            "answers_bytes": st.answers.used}

@@ -13,10 +13,11 @@ import 'uplot/dist/uPlot.min.css';
 import './style.css';
 import { $, $$ } from './dom.js';
 import { AnalysisView } from './analysis.js';
+import { decorateMetricRows } from './metrichelp.js';
 import { Stream, streamUrl } from './stream.js';
 import { TimePlots } from './plots.js';
 import { api } from './api.js';
-import { applyFieldBounds, applyPreset, buildControls, fillPresets } from './controlpanel.js';
+import { applyFieldBounds, applyPreset, buildControls, fillPresets, syncControls } from './controlpanel.js';
 import { buildMetricRows, clearBaseline, pin, showView } from './panels.js';
 import { ctx, run, scenario, state } from './state.js';
 import { exportCsv, exportJson, restoreFromUrl, share, shareUrl } from './sharing.js';
@@ -25,13 +26,26 @@ import { mountViewer, viewer } from './viewerpanel.js';
 import { onConn, showError, toast } from './status.js';
 import { onFrame, scheduleRun } from './runcontrol.js';
 import { uniqueTabId } from './tabid.js';
+import { initExercises } from './exercise.js';
+import { initDesigns } from './exercisedesigns.js';
+import { initReport } from './exercisereport.js';
+import { installProjector, scalePlotLines } from './projector.js';
+import './export.js'; // the "Export controller" button (wires itself to the controls' scenario)
+
+/** Set several controls at once (the pole map's click) and run. */
+function setControlValues(values) {
+  Object.assign(state.values, values);
+  syncControls();
+  scheduleRun();
+}
 
 async function boot() {
   buildControls();
   buildMetricRows();
+  decorateMetricRows();
   ctx.plots = new TimePlots($('#plots'));
   ctx.plots.showSource('base', false);
-  ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario() });
+  ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });
 
   const [{ id }, presetResp, fieldResp] = await Promise.all([
     uniqueTabId(),
@@ -44,6 +58,9 @@ async function boot() {
   fillPresets();
   applyFieldBounds(fieldResp?.fields);
   restoreFromUrl();
+  await initExercises(); // lab sessions: exercise panel (?exercise=id), saved designs, print, projector
+  initDesigns();
+  installLabActions();
 
   mountViewer($('#viewer'), ctx.tabId);
   ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConn });
@@ -81,6 +98,21 @@ async function boot() {
   });
   scheduleRun();
 }
+function installLabActions() {
+  const actions = $('.actions');
+  const proj = document.createElement('button');
+  proj.type = 'button';
+  proj.dataset.action = 'projector';
+  proj.textContent = 'Projector';
+  actions.prepend(initReport(), proj);
+  installProjector(proj, {
+    onChange: (on) => {
+      scalePlotLines(ctx.plots.plots.map((p) => p.u), on);
+      ctx.plots.resize();
+    },
+  });
+}
+
 boot().catch((e) => {
   showError(`The dashboard failed to start: ${e.message}`);
 });

@@ -1,6 +1,6 @@
 """/docs (Swagger UI) and /redoc render the API offline: their scripts, styles and icon come from
-the server (app/static/docs-assets, copied from the npm packages by the Vite build), and the page
-works with every request off the loopback blocked."""
+the server (/docs-static, the files of the fastapi-offline package, app/docs.py), and the pages
+work with every request off the loopback blocked."""
 
 from __future__ import annotations
 
@@ -78,15 +78,12 @@ def test_redoc_renders_the_api_offline(server_url: str, browser: Any) -> None:
     assert "img-src 'self' data:" in csp and "default-src 'self'" in csp
 
 
-def test_docs_assets_are_the_npm_packages_files(server_url: str) -> None:
-    """Served from the build, same bytes as the packages the lock file pins."""
-    from pathlib import Path
+def test_docs_assets_are_the_packaged_files(server_url: str) -> None:
+    """Served from the installed fastapi-offline package, byte for byte."""
+    from importlib import resources
 
-    nm = Path(__file__).resolve().parents[2] / "frontend" / "node_modules"
-    for name, src in (("swagger-ui-bundle.js", nm / "swagger-ui-dist" / "swagger-ui-bundle.js"),
-                      ("swagger-ui.css", nm / "swagger-ui-dist" / "swagger-ui.css"),
-                      ("redoc.standalone.js", nm / "redoc" / "bundles" / "redoc.standalone.js")):
-        r = httpx.get(f"{server_url}/docs-assets/{name}", timeout=30)
+    static = resources.files("fastapi_offline") / "static"
+    for name in ("swagger-ui-bundle.js", "swagger-ui.css", "redoc.standalone.js"):
+        r = httpx.get(f"{server_url}/docs-static/{name}", timeout=30)
         assert r.status_code == 200, name
-        if src.exists():
-            assert r.content == src.read_bytes(), name
+        assert r.content == (static / name).read_bytes(), name
