@@ -67,7 +67,7 @@ def test_redoc_renders_the_api_offline(server_url: str, browser: Any) -> None:
         n = page.evaluate("document.querySelectorAll('[data-section-id^=\"operation/\"]').length")
         assert n == len(ops)
         text = page.inner_text("body")
-        assert all(summary in text for _, _, summary in ops if summary)
+        assert all(path in text for _, path, _ in ops), "redoc lists every path"
     finally:
         ctx.close()
     assert blocked == [], f"/redoc asked the network for {blocked}"
