@@ -57,8 +57,9 @@ def test_realistic_rod_lists_its_modes_in_analysis(dash: Any) -> None:
     dash.page.select_option('select[name="preset"]', "realistic_rod")
     dash.wait_run(prev)
     dash.page.click('[data-view="analysis"]')
-    dash.page.wait_for_function(
-        "document.querySelector('[data-analysis=clamped_frequencies]').textContent.includes(',')")
+    dash.page.wait_for_function(  # a function, not a string: the page's CSP forbids eval
+        "() => document.querySelector('[data-analysis=clamped_frequencies]')"
+        ".textContent.includes(',')")
     clamped = dash.page.locator('[data-analysis="clamped_frequencies"]').inner_text()
     assert clamped.split(", ")[:2] == ["14.02", "234.24"]
     assert dash.page.locator('[data-analysis="design_omega0"]').inner_text() == "14.54"
