@@ -17,6 +17,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import hashlib
+import json
 import threading
 from collections import OrderedDict
 from collections.abc import AsyncIterator
@@ -32,7 +33,13 @@ __all__ = ["SharedSweeps", "sweep_key"]
 def sweep_key(base: Scenario, sweep: dict[str, list[Any]], mode: str) -> str:
     """The identity of a sweep request (sha256 of its canonical JSON)."""
     doc = {"base": base.to_dict(), "sweep": sweep, "mode": mode}
-    return hashlib.sha256(orjson.dumps(doc, option=orjson.OPT_SORT_KEYS)).hexdigest()
+    try:
+        text = orjson.dumps(doc, option=orjson.OPT_SORT_KEYS)
+    except orjson.JSONEncodeError:
+        # values orjson cannot encode (an integer past 64 bits): the stdlib can, and the
+        # sweep's own validation then names the field
+        text = json.dumps(doc, sort_keys=True, default=repr).encode()
+    return hashlib.sha256(text).hexdigest()
 
 
 class SharedSweeps:
