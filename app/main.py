@@ -1,5 +1,5 @@
 """The application factory: routers, limits, error handlers, and the lifespan that owns the
-simulation pool, the batch jobs and the 3D viewer."""
+simulation pool, the batch jobs, the 3D viewer and the start-up state (app/startup.py)."""
 
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ from .routers import map as map_router
 from .routers import simulate as simulate_router
 from .security import HostAllowList, SecurityHeaders
 from .settings import Settings
+from .startup import StartupGate, StartupState
 from .sweepcache import SharedSweeps
 from .workers import SimPool
 
@@ -40,18 +41,36 @@ jobs, and stream runs over a websocket. Every scenario field is optional; defaul
 paper's platform. Bad input gets a 4xx whose `field` names the offending path."""
 
 
-def create_app(settings: Settings | None = None, *, with_viewer: bool = True) -> FastAPI:
+def _warm_kernels() -> None:
+    """Compile (first start) or load from numba's cache the kernels every run uses."""
+    simulate(Scenario())
+    batch_metrics([Scenario()])
+
+
+def create_app(settings: Settings | None = None, *, with_viewer: bool = True,
+               warm_in_background: bool = False) -> FastAPI:
+    """The app. ``warm_in_background`` (``flexarm serve``): the server answers while the kernels
+    compile (/healthz "starting", the API 503); otherwise the lifespan's start-up waits for them
+    (in-process test apps are ready when ``with TestClient(app)`` returns)."""
     settings = settings or Settings()
+    startup = StartupState()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        # warm the compiled kernels (loaded from numba's cache after the first build)
-        simulate(Scenario())
-        batch_metrics([Scenario()])
         app.state.pool = ThreadPoolExecutor(settings.simulate_workers, thread_name_prefix="flexarm-sim")
         # streams' and /simulate's CPU work on every core (app/workers.py), warm before serving
         app.state.procs = SimPool(settings)
-        await asyncio.to_thread(app.state.procs.start)
+        if warm_in_background:  # serving at once; /api/ answers 503 until both are warm
+            procs = app.state.procs
+
+            def warm() -> None:
+                _warm_kernels()
+                procs.start()
+
+            startup.run_in_background(warm)
+        else:
+            startup.run_now(_warm_kernels)
+            await asyncio.to_thread(app.state.procs.start)
         app.state.tokens = Tokens()
         # FLEXARM_DASK_SCHEDULER: batch chunks on that Dask cluster (app/cluster.py), else here
         app.state.cluster = (DaskBatch(settings.dask_scheduler, settings.dask_chunk)
@@ -94,10 +113,12 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
             if app.state.cluster is not None:
                 app.state.cluster.close()
 
+    # /docs and /redoc are served by app/docs.py from local assets (offline labs)
     app = FastAPI(title="flexarm", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan, docs_url=None, redoc_url=None,
                   responses=errors.responses(400, 422))
     app.state.settings = settings
+    app.state.startup = startup
     app.state.clients = ClientIdentity(settings.trusted_proxies, settings.client_ip_header)
     docs.mount(app)
     errors.install(app)
@@ -115,6 +136,7 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True) ->
         app.include_router(viewer.router)
     frontend.mount(app)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(StartupGate, state=startup)
     if settings.cors_origins:  # none by default: the dashboard is same-origin
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["GET", "POST", "DELETE"], allow_headers=["*"])

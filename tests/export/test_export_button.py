@@ -14,9 +14,7 @@ import pytest
 
 from flexarm_core import Scenario, export_controller
 from tests.support.browser import chromium_path, in_ci, launch_chromium
-from tests.support.servers import ROOT, running_server
-
-STATIC_INDEX = ROOT / "app" / "static" / "index.html"
+from tests.support.servers import STATIC_INDEX, running_server
 
 pytestmark = pytest.mark.browser
 

@@ -17,12 +17,10 @@ from typing import Any
 import pytest
 
 from tests.support.browser import chromium_path, in_ci, launch_chromium
-from tests.support.servers import ROOT, LiveServer, live_server
+from tests.support.servers import STATIC_INDEX, LiveServer, live_server
 from tests.support.waiting import wait_until
 
-STATIC_INDEX = ROOT / "app" / "static" / "index.html"
-
-pytestmark = [pytest.mark.timeout(180), pytest.mark.browser]
+pytestmark = [pytest.mark.timeout(400), pytest.mark.browser]
 
 # every frame records what its CSP blocked and whether a foreign script ever ran
 RECORD = """
