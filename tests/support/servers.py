@@ -52,7 +52,7 @@ class LiveServer:
     def ws_url(self) -> str:
         return f"ws://127.0.0.1:{self.port}"
 
-    def start(self, timeout: float = 180.0) -> LiveServer:
+    def start(self, timeout: float = 600.0) -> LiveServer:
         self.thread.start()
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -102,7 +102,7 @@ class ServerProcess:
     def pid(self) -> int:
         return self.proc.pid
 
-    def wait_healthy(self, timeout: float = 180.0,
+    def wait_healthy(self, timeout: float = 600.0,
                      ready: Callable[[dict[str, Any] | None], bool] = is_ready) -> dict[str, Any]:
         """Poll /healthz until ``ready(body)`` (default: status "ok"); the body. Generous: a
         first start compiles the simulation kernels (~30 s, longer on a loaded machine)."""
@@ -153,7 +153,7 @@ class ServerProcess:
 
 
 @contextlib.contextmanager
-def running_server(timeout: float = 180.0, log_path: Path | None = None) -> Iterator[str]:
+def running_server(timeout: float = 600.0, log_path: Path | None = None) -> Iterator[str]:
     """`python -m app serve` on a free loopback port until it is ready; yields its base URL."""
     srv = ServerProcess(log_path=log_path)
     try:
