@@ -37,6 +37,14 @@ _PRESETS: list[tuple[str, str, str, dict[str, Any]]] = [
      "follows the voltage actually applied and the largest error falls below one radian. (The "
      "beam bends far past the model's range in both runs: the lesson is windup, not this arm.)",
      {"reference.moves.0.to": 3.0, "reference.moves.0.duration": 0.3}),
+    ("unknown_payload", "Unknown payload: fixed vs adaptive",
+     "The tip carries 90 g, the design assumes 30 g. Adaptive GPI (SPEC 9) identifies omega_0 "
+     "algebraically from the measured hub angle and torque in the first quarter second of the "
+     "move, to a fraction of a percent, and retunes the outer loop and the hub reference "
+     "without a jump in the voltage: the overshoot falls from about 19 % (fixed design, "
+     "adaptive off) to under 2 %. Pin this run, untick adaptive and compare.",
+     {"plant.tip_mass": 0.09, "duration": 6.0, "controller.adaptive.enabled": True,
+      "sensors.torque_noise": 0.0005}),
 ]
 
 

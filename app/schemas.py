@@ -26,6 +26,11 @@ def _model_from(cls: type, name: str) -> type[BaseModel]:
     fields: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
         meta = f.metadata
+        sub = f.default_factory  # a nested section (controller.adaptive): its own model
+        if sub is not dataclasses.MISSING and dataclasses.is_dataclass(sub):
+            model = _model_from(sub, name + f.name.title())
+            fields[f.name] = (model, Field(default_factory=model))
+            continue
         desc = meta.get("doc", "")
         if meta.get("unit"):
             desc = f"{desc} [{meta['unit']}]"

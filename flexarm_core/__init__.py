@@ -1,6 +1,7 @@
 """flexarm_core: the single-link flexible arm of Becedas, Feliu and Sira-Ramirez, its two-stage
 GPI controller, and a fast sampled-data simulator. Pure numerics, no web code."""
 
+from .adaptive import AdaptiveParams
 from .analysis import (
     DESIGN_LOOPS,
     DESIGN_VIEW_NOTE,
@@ -82,6 +83,7 @@ __all__ = [
     "SIGNALS",
     "SWEEP_SLOTS",
     "ActuatorLoop",
+    "AdaptiveParams",
     "Bode",
     "CancelToken",
     "ClosedLoopPoles",

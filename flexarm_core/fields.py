@@ -89,8 +89,16 @@ def build(cls: type, data: Any, path: str) -> Any:
     for key in data:
         if key not in fields:
             raise ScenarioError(f"{path}.{key}", f"unknown field (known: {', '.join(fields)})")
-    return cls(**{name: check_field(fields[name], value, f"{path}.{name}")
+    return cls(**{name: _build_or_check(fields[name], value, f"{path}.{name}")
                   for name, value in data.items()})
+
+
+def _build_or_check(f: dataclasses.Field[Any], value: Any, path: str) -> Any:
+    """A nested parameter dataclass (e.g. controller.adaptive) is built like its parent."""
+    sub: Any = f.default_factory
+    if isinstance(sub, type) and dataclasses.is_dataclass(sub):
+        return build(sub, value, path)
+    return check_field(f, value, path)
 
 
 def check_field(f: dataclasses.Field[Any], value: Any, path: str) -> Any:

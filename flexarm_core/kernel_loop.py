@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
+from .kernel_adaptive import N_EST, adapt_init, adapt_metrics, adapt_step
 from .kernel_control import design_from_params, gpi_output, gpi_update
 from .kernel_metrics import compute_metrics
 from .kernel_modal import loop_matrices_modal, step_sample, tip_coefficient, unpack
@@ -72,6 +73,7 @@ from .kernel_slots import (
     S_ERROR,
     S_GAMMA,
     S_GAMMA_MEAS,
+    S_OMEGA0_HAT,
     S_T,
     S_THETA_M,
     S_THETA_M_MEAS,
@@ -133,6 +135,8 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     d = np.empty(N_DESIGN)
     design_from_params(P, d)
     sampled_loop_matrix(P, d, F, MP)
+    E = np.empty(N_EST)  # the adaptive estimator (SPEC 9); inert unless enabled
+    adapt_init(P, mv, E)
     if cancel[T_CANCEL] != 0:
         _stop(out, 0, h)
         met[M_ABORT] = ABORT_CANCELLED
@@ -199,6 +203,7 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
         # sensors: in floating point (an integer rounding would overflow for a tiny resolution)
         thm_meas = x[0] if res <= 0.0 else np.floor(x[0] / res + 0.5) * res
         gam_meas = gam + noise[k] if has_noise else gam
+        out[S_OMEGA0_HAT, k] = adapt_step(P, E, d, xc, r, t, thm_meas, gam_meas)
         u_raw, thm_ref, thmr, e_o, yo, e_i, v = gpi_output(P, d, xc, r, thm_meas, gam_meas)
         if open_loop:
             u_raw = u_open[k]
@@ -275,6 +280,7 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     met[M_WORK] = float(work[0] + work[1] + work[2])
     met[M_N_OK] = n_ok
     compute_metrics(out, mv, P[P_UMAX], n_ok, met)
+    adapt_metrics(P, E, met)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -16,7 +16,7 @@ array's layout is fixed here, by name:
 from __future__ import annotations
 
 # --- parameters of one run (P) ---------------------------------------------------------------
-N_PARAMS = 23
+N_PARAMS = 30
 (
     P_J,              # motor inertia [kg m^2]
     P_NU,             # viscous friction [N m s]
@@ -41,6 +41,13 @@ N_PARAMS = 23
     P_WORK_BASE,      # work budget: allowance at the start [work units]
     P_WORK_PER_SAMPLE,  # work budget: allowance added per sample [work units]
     P_CANCEL_EVERY,   # samples between two looks at the cancel flag
+    P_ADAPT_ENABLED,  # adaptive GPI (SPEC 9, kernel_adaptive): 1 on
+    P_ADAPT_THRESHOLD,  # |d| / its scale needed to declare [-]
+    P_ADAPT_MIN_WINDOW,  # [s] shortest window
+    P_ADAPT_MAX_WINDOW,  # [s] give up after
+    P_ADAPT_BLEND,    # [s] hub reference / feedforward blend after the switch
+    P_ADAPT_M_MIN,    # [kg] lightest tip mass an estimate may mean
+    P_ADAPT_M_MAX,    # [kg] heaviest
 ) = range(N_PARAMS)
 
 # --- controller design (D) -------------------------------------------------------------------
@@ -58,15 +65,15 @@ N_CTRL = 4
 X_ZO, X_Z1, X_Z2, X_U_DELAYED = range(N_CTRL)  # transposed direct form II states; u_{k-1}
 
 # --- signals (S), in SIGNALS order -----------------------------------------------------------
-N_SIGNALS = 11
+N_SIGNALS = 12
 (S_T, S_THETA_T_REF, S_THETA_T, S_THETA_M_REF, S_THETA_MR, S_THETA_M, S_ERROR, S_U,
- S_GAMMA, S_THETA_M_MEAS, S_GAMMA_MEAS) = range(N_SIGNALS)
+ S_GAMMA, S_THETA_M_MEAS, S_GAMMA_MEAS, S_OMEGA0_HAT) = range(N_SIGNALS)
 
 # --- results (M): metrics in METRICS order, then status --------------------------------------
-N_METRICS = 12
+N_METRICS = 15
 (M_MAX_ABS_ERROR, M_RMS_ERROR, M_FINAL_ERROR, M_OVERSHOOT, M_SETTLING, M_PEAK_VOLTAGE,
  M_SATURATED, M_PEAK_TORQUE, M_MAX_DEFLECTION, M_MODEL_VALID, M_SETTLE_AFTER_MOVE,
- M_RESIDUAL_VIBRATION) = range(N_METRICS)
+ M_RESIDUAL_VIBRATION, M_OMEGA0_ESTIMATE, M_TIP_MASS_ESTIMATE, M_IDENTIFIED_AT) = range(N_METRICS)
 N_RESULTS = N_METRICS + 5
 M_DIVERGED = N_METRICS      # 1.0 when a state left DIVERGED_LIMIT or u became non-finite
 M_ABORT = N_METRICS + 1     # ABORT_* code

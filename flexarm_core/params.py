@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from .adaptive import AdaptiveParams
 from .fields import ScenarioError, spec
 
 DISCRETIZATIONS = ("tustin", "zoh", "foh", "backward_diff", "euler")
@@ -116,6 +117,8 @@ class ControllerParams:
         Samples between reading the sensors and applying the voltage computed from them
         [samples]: 0 (u_k applied over [t_k, t_k+1), the paper's timing) or 1 (over
         [t_k+1, t_k+2), 0 V before the first; a controller that needs the period to compute).
+    adaptive : AdaptiveParams
+        Online identification of omega_0 and retuning (SPEC 9; off by default).
     """
 
     outer_pole: float = spec(12.0, unit="rad/s", doc="outer loop triple pole a", ge=0.01, le=2000)
@@ -126,6 +129,7 @@ class ControllerParams:
     anti_windup: bool = spec(False, doc="condition the inner controller on the clipped voltage")
     computation_delay: int = spec(0, unit="samples", doc="samples from measuring to applying u",
                                   ge=0, le=1)
+    adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
 
     def design_w2(self, plant: PlantParams) -> float:
         """omega_0^2 assumed by the design, c / (m_design L^2) [rad^2/s^2]."""

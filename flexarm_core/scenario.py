@@ -142,7 +142,9 @@ def _field_of(path: str) -> dataclasses.Field[Any] | None:
     if len(parts) == 1 and parts[0] in _TOP_META:
         return {f.name: f for f in dataclasses.fields(Scenario)}[parts[0]]
     if len(parts) == 2 and parts[0] in _SECTIONS:
-        return {f.name: f for f in dataclasses.fields(_SECTIONS[parts[0]])}.get(parts[1])
+        f = {f.name: f for f in dataclasses.fields(_SECTIONS[parts[0]])}.get(parts[1])
+        # a nested section (controller.adaptive) goes through the dict form
+        return None if f is None or f.default_factory is not dataclasses.MISSING else f
     return None
 
 

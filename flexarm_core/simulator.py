@@ -39,16 +39,18 @@ __all__ = [
 
 #: signal names, in the kernel's S_* row order
 SIGNALS = ("t", "theta_t_ref", "theta_t", "theta_m_ref", "theta_mr", "theta_m", "error", "u",
-           "gamma", "theta_m_meas", "gamma_meas")
+           "gamma", "theta_m_meas", "gamma_meas", "omega0_hat")
 #: metric names, in the kernel's M_* order; every run's metrics also carry ``stable``,
 #: ``spectral_radius``, ``diverged`` and ``aborted``
 METRICS = ("max_abs_error", "rms_error", "final_error", "overshoot", "settling_time",
            "peak_voltage", "saturated_fraction", "peak_torque", "max_deflection", "model_valid",
-           "settle_after_move", "residual_vibration")
+           "settle_after_move", "residual_vibration", "omega0_estimate", "tip_mass_estimate",
+           "identified_at")
 METRIC_UNITS = {"max_abs_error": "rad", "rms_error": "rad", "final_error": "rad",
                 "overshoot": "%", "settling_time": "s", "peak_voltage": "V",
                 "saturated_fraction": "-", "peak_torque": "N m", "max_deflection": "rad",
                 "model_valid": "-", "settle_after_move": "s", "residual_vibration": "rad",
+                "omega0_estimate": "rad/s", "tip_mass_estimate": "kg", "identified_at": "s",
                 "spectral_radius": "-", "stable": "-", "diverged": "-", "aborted": "-"}
 #: one short sentence per metric (tooltips, help lines)
 METRIC_DEFINITIONS = {
@@ -68,6 +70,11 @@ METRIC_DEFINITIONS = {
     "settle_after_move": "From the END of the last move until the tip stays within 1 % of the "
                          "move around the target; empty if it never does.",
     "residual_vibration": "Largest |tip error| after the end of the last move.",
+    "omega0_estimate": "Adaptive GPI: the identified natural frequency omega_0 of the arm "
+                       "(empty when adaptive is off or nothing was identified).",
+    "tip_mass_estimate": "Adaptive GPI: the tip mass c / (omega_0^2 L^2) the estimate means.",
+    "identified_at": "Adaptive GPI: when the estimate was declared and the controller retuned "
+                     "(empty: never, the design was kept).",
     "stable": "Linearised sampled loop stable: without friction, saturation or sensor "
               "imperfections, true plant and designed discrete controller (with the "
               "computation delay), every closed-loop pole is strictly inside the unit circle.",
@@ -164,6 +171,8 @@ class SimulationResult:
     theta_m_meas, gamma_meas : ndarray
         What the controller saw at t_k: the quantised encoder angle [rad] and the noisy gauge
         torque [N m] (replaying them through an exported controller gives u back).
+    omega0_hat : ndarray
+        Adaptive GPI's identified omega_0 [rad/s] (SPEC 9), NaN until declared (always when off).
     signals : ndarray
         All of them, shape (len(SIGNALS), n) in SIGNALS order (the rows above are views).
     metrics : dict
@@ -189,6 +198,7 @@ class SimulationResult:
     gamma: np.ndarray = field(init=False, repr=False)
     theta_m_meas: np.ndarray = field(init=False, repr=False)
     gamma_meas: np.ndarray = field(init=False, repr=False)
+    omega0_hat: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         for i, name in enumerate(SIGNALS):
@@ -246,6 +256,14 @@ def pack(scenario: Scenario, budget: WorkBudget | None = None) -> tuple[np.ndarr
     P[K.P_WORK_BASE] = b.base
     P[K.P_WORK_PER_SAMPLE] = b.per_sample
     P[K.P_CANCEL_EVERY] = CANCEL_EVERY
+    ad = co.adaptive
+    P[K.P_ADAPT_ENABLED] = float(ad.enabled)
+    P[K.P_ADAPT_THRESHOLD] = ad.threshold
+    P[K.P_ADAPT_MIN_WINDOW] = ad.min_window
+    P[K.P_ADAPT_MAX_WINDOW] = ad.max_window
+    P[K.P_ADAPT_BLEND] = ad.blend
+    P[K.P_ADAPT_M_MIN] = ad.min_tip_mass
+    P[K.P_ADAPT_M_MAX] = ad.max_tip_mass
     mv = scenario.reference.as_array()
     if mv.shape[0] == 0:  # no move: the tip held at its initial angle (a move of zero size)
         mv = np.array([[scenario.reference.initial, scenario.reference.initial, 0.0, 1.0]])

@@ -27,6 +27,10 @@ def _catalogue() -> list[dict[str, Any]]:
                                         ("sensors", SensorParams), ("reference.moves.0", Move)]
     for prefix, cls in sections:
         for f in dataclasses.fields(cls):
+            sub: Any = f.default_factory  # a nested section (controller.adaptive): its fields
+            if isinstance(sub, type) and dataclasses.is_dataclass(sub):
+                sections.append((f"{prefix}.{f.name}", sub))
+                continue
             out.append({"path": f"{prefix}.{f.name}", "default": f.default,
                         **{k: f.metadata.get(k) for k in ("unit", "doc", "gt", "ge", "lt", "le",
                                                            "choices")}})

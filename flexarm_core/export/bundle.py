@@ -90,8 +90,8 @@ class ControllerExport:
 def _check_supported(scenario: Scenario) -> None:
     """Controller features the export cannot reproduce are refused by name, not dropped."""
     co: Any = scenario.controller
-    if getattr(co, "adaptive", False):
-        raise ScenarioError("controller.adaptive",
+    if getattr(getattr(co, "adaptive", None), "enabled", False):
+        raise ScenarioError("controller.adaptive.enabled",
                             "the export covers the fixed GPI controller; turn adaptive off to export")
     delay = getattr(co, "computation_delay", 0)
     if delay not in (0, 1):
