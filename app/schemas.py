@@ -11,8 +11,10 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 from flexarm_core import (
     MAP_MAX_PER_AXIS,
     MAP_METRICS,
+    MAX_DISTURBANCES,
     SIGNALS,
     ControllerParams,
+    Disturbance,
     Move,
     PlantParams,
     Scenario,
@@ -40,6 +42,8 @@ def _model_from(cls: type, name: str) -> type[BaseModel]:
             typ = bool
         elif isinstance(f.default, int):
             typ = int
+        elif f.default is None:  # an optional number (a disturbance's stop)
+            typ = float | None
         else:
             typ = float
         bounds = {k: meta[k] for k in ("gt", "ge", "lt", "le") if meta.get(k) is not None}
@@ -52,6 +56,7 @@ ControllerModel = _model_from(ControllerParams, "Controller")
 PlantModel = _model_from(PlantParams, "Plant")
 SensorsModel = _model_from(SensorParams, "Sensors")
 MoveModel = _model_from(Move, "Move")
+DisturbanceModel = _model_from(Disturbance, "Disturbance")
 
 
 class ReferenceModel(BaseModel):
@@ -59,7 +64,8 @@ class ReferenceModel(BaseModel):
 
     model_config = _STRICT
     moves: list[MoveModel] = Field(  # type: ignore[valid-type]
-        default_factory=lambda: [MoveModel()], min_length=1, max_length=64
+        default_factory=lambda: [MoveModel()], min_length=0, max_length=64,
+        description="none: the tip held at 0 (e.g. while loads act)",
     )
 
 
@@ -85,6 +91,10 @@ class ScenarioModel(BaseModel):
     sample_time: float = Field(0.002, ge=_top["sample_time"].metadata["ge"],
                                le=_top["sample_time"].metadata["le"],
                                description="control period Ts [s]")
+    disturbances: list[DisturbanceModel] = Field(  # type: ignore[valid-type]
+        default_factory=list, max_length=MAX_DISTURBANCES,
+        description="loads at the tip or on the hub (SPEC 8)",
+    )
 
 
 class BatchRequest(BaseModel):
@@ -138,7 +148,10 @@ class Presets(BaseModel):
 
 
 class Health(BaseModel):
-    status: Literal["ok"]
+    status: Literal["starting", "ok", "failed"] = Field(
+        description="starting: the simulation kernels are compiling (the API answers 503); ok: ready")
+    detail: str | None = Field(None, description="what the server is doing, while not ok")
+    startup_seconds: float | None = Field(None, description="how long the kernels took to be ready [s]")
     version: str
     viewer: dict[str, Any]
     jobs: int
@@ -200,6 +213,52 @@ class MetricCatalogue(BaseModel):
     metrics: list[MetricInfo]
     model_deflection_limit: float = Field(..., description="bound of model_valid on "
                                           "|theta_m - theta_t| [rad]")
+
+
+class LoopMarginsModel(BaseModel):
+    """Margins of one open loop (SPEC 7 names); null where a margin does not exist."""
+
+    phase_margin_deg: float | None = Field(None, description="smallest over the gain crossovers [deg]")
+    crossover_rad_s: float | None = Field(None, description="gain crossover of that margin [rad/s]")
+    gain_margin_upper: float | None = Field(None, description="gain factor up to instability [-]")
+    gain_margin_lower: float | None = Field(None, description="gain factor (< 1) down to instability [-]")
+    delay_margin_s: float | None = Field(None, description="extra loop delay that destabilises [s]")
+    min_return_difference: float | None = Field(None, description="min |1 + L| [-]")
+    stable: bool
+    gain_crossovers: list[float]
+    phase_crossovers: list[float]
+
+
+class BodeModel(BaseModel):
+    omega: list[float] = Field(..., description="[rad/s]")
+    mag_db: list[float | None] = Field(..., description="20 log10 |L| [dB]; null at an axis pole")
+    phase_deg: list[float | None] = Field(..., description="-180 deg convention [deg]")
+
+
+class NyquistModel(BaseModel):
+    omega: list[float] = Field(..., description="[rad/s]")
+    re: list[float]
+    im: list[float]
+
+
+class AnalysisMargins(BaseModel):
+    actuator: LoopMarginsModel
+    design_view: dict[str, LoopMarginsModel]
+    design_view_note: str
+
+
+class AnalysisResponse(BaseModel):
+    """The real loop's margins (broken at the actuator), poles, Bode, Nyquist, design view."""
+
+    poles: dict[str, Any]
+    margins: AnalysisMargins
+    bode: dict[str, BodeModel]
+    nyquist: dict[str, NyquistModel]
+    computation_delay: int
+    sample_time: float
+    plant: dict[str, Any] = Field(..., description="the true arm's natural frequencies (SPEC 8)")
+
+
 SimulationAnswer = create_model(
     "SimulationAnswer",
     __doc__="One run: every signal of SPEC 4, one sample per control period (null where a "

@@ -28,7 +28,7 @@ from typing import Any, TypeVar
 import numpy as np
 from pydantic import ValidationError
 
-from flexarm_core import Scenario, ScenarioError, batch_metrics, simulate
+from flexarm_core import Scenario, ScenarioError, batch_metrics, modal_beam, simulate
 
 from .cancel import budget_of, run_simulation
 from .errors import validation_payload
@@ -39,6 +39,7 @@ from .settings import Settings
 __all__ = ["SimPool", "StreamError", "StreamRun", "parse_scenario", "stream_task"]
 
 T = TypeVar("T")
+TIMED_SAMPLES = 20_001  # runs longer than this (40 s at 2 ms) also get the time budget
 _settings: Settings | None = None  # this worker's copy of the server's limits
 
 
@@ -57,6 +58,9 @@ class StreamRun:
         realtime pace.
     tip_mass, length : float
         Payload [kg] and beam length [m] the 3D arm is drawn with.
+    modal, shapes : ndarray or None
+        The truer arm's modal coordinates (N, n) [m] and its mode shapes on the 3D beam's
+        points (N, BEAM_POINTS) (SPEC 8); None for the paper's one-mode beam.
     """
 
     frames: list[bytes]
@@ -67,6 +71,8 @@ class StreamRun:
     theta_t_ref: np.ndarray
     tip_mass: float
     length: float
+    modal: np.ndarray | None = None
+    shapes: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -99,16 +105,30 @@ def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str) -> StreamRun 
     sc = parse_scenario(raw, _settings)
     if isinstance(sc, StreamError):
         return sc
-    r, frames = encode_stream(sc, run_id, chunk, None, budget_of(_settings), _settings.run_seconds,
+    r, frames = encode_stream(sc, run_id, chunk, None, budget_of(_settings), _time_limit(sc),
                               fmt=fmt)
+    modal = shapes = None
+    if r.plant_state is not None:  # the truer arm: the 3D view bends it by its modes
+        from .viewer.scene import BEAM_POINTS
+
+        modal = r.modal.copy()
+        shapes = modal_beam(sc.plant).shapes(np.linspace(0.0, sc.plant.length, BEAM_POINTS))
     return StreamRun(frames, fmt == "binary", r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
-                     r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length)
+                     r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length, modal, shapes)
+
+
+def _time_limit(sc: Scenario) -> float | None:
+    """The time budget of a run in a worker: only for long runs. The work budget bounds every
+    run already; the time limit's timer thread cost ~10 ms per run on a loaded machine (half of
+    a class-sized run's cost), for runs that take a few ms."""
+    assert _settings is not None, "runs in a SimPool worker"
+    return _settings.run_seconds if sc.n_samples > TIMED_SAMPLES else None
 
 
 def _run(sc: Scenario) -> Any:
     """One run under the server's work and time budgets (app/cancel.py)."""
     assert _settings is not None, "runs in a SimPool worker"
-    return run_simulation(sc, None, budget=budget_of(_settings), seconds=_settings.run_seconds)
+    return run_simulation(sc, None, budget=budget_of(_settings), seconds=_time_limit(sc))
 
 
 def simulate_json(sc: Scenario) -> bytes:

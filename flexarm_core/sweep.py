@@ -106,9 +106,10 @@ def sweep_metrics(
     """Metrics of runs that differ from `base` in the given fields, zipped: run i sets
     ``columns[path][i]`` for every path (build a grid with ``np.meshgrid(...).ravel()``).
 
-    Paths in `SWEEP_SLOTS` (every controller, plant and sensor field) go straight into the
-    parameter arrays; others (``duration``, ``sample_time``, ``reference.*``) through
-    `Scenario.replace` per run.
+    Paths in `SWEEP_SLOTS` (the controller, sensor and one-mode plant fields) go straight into
+    the parameter arrays; others (``duration``, ``sample_time``, ``reference.*``, the modal
+    plant's fields, and any plant field when the base runs the modal plant, whose matrices
+    depend on it) through `Scenario.replace` per run.
 
     Raises
     ------
@@ -123,11 +124,13 @@ def sweep_metrics(
     R = lengths.pop()
     if R == 0:
         raise ScenarioError("columns", "needs at least one value")
-    # a modal plant's matrices depend on every plant field: its cells are built as scenarios
-    modal = needs_modal(base) or any(k not in SWEEP_SLOTS for k in columns if k.startswith("plant."))
-    fast = {} if modal else {k: v for k, v in columns.items() if k in SWEEP_SLOTS}
-    slow = dict(columns) if modal else {k: v for k, v in columns.items() if k not in SWEEP_SLOTS}
-    plants = None
+    # a modal plant's matrices depend on every plant field: on a modal arm (or when a modal
+    # field is swept) plant fields go through Scenario.replace, the others still straight in
+    modal = needs_modal(base) or any(k.startswith("plant.") and k not in SWEEP_SLOTS
+                                     for k in columns)
+    fast = {k: v for k, v in columns.items()
+            if k in SWEEP_SLOTS and not (modal and k.startswith("plant."))}
+    slow = {k: v for k, v in columns.items() if k not in fast}
     if slow:
         scs = [base.replace(**{k: v[i] for k, v in slow.items()}) for i in range(R)]
         packs = [pack(sc, budget) for sc in scs]
@@ -146,6 +149,7 @@ def sweep_metrics(
         MV = np.broadcast_to(mv0, (R, *mv0.shape)).copy()
         NMV = np.full(R, mv0.shape[0], dtype=np.int64)
         NS = np.full(R, base.n_samples, dtype=np.int64)
+        plants = [pack_plant(base)] * R
     for path, vals in fast.items():
         P[:, SWEEP_SLOTS[path]] = _column(path, vals)
     _, MET, SRAD, _ = _run_packed(P, MV, NMV, NS, False, cancel, plants)

@@ -153,8 +153,10 @@ class Stream:
             return
         try:
             t, theta_m, theta_t, theta_ref = (a[:n] for a in series)
+            # the truer arm (SPEC 8): bent by its modes
+            modal = None if run.modal is None else run.modal[:, :n]
             viewer.play(self.tab, t, theta_m, theta_t, theta_ref, tip_mass=run.tip_mass,
-                        length=run.length)
+                        length=run.length, modal=modal, shapes=run.shapes)
         except ValueError as e:
             log.warning("3D view: run not played: %s", e)
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from flexarm_core import METRICS, Scenario, actuator_margins
@@ -55,3 +56,28 @@ def test_every_metric_has_a_definition(client):
     stable = next(m for m in r["metrics"] if m["name"] == "stable")
     assert stable["definition"].startswith("Linearised")
     assert r["model_deflection_limit"] == pytest.approx(0.1)
+
+
+def test_the_responses_match_their_documented_schemas(client):
+    from app.schemas import AnalysisResponse, MapResponse
+
+    AnalysisResponse.model_validate(client.post("/api/v1/analysis", json={}).json())
+    body = {"x": {"path": "controller.outer_pole", "start": 5, "stop": 20, "num": 3},
+            "y": {"path": "controller.inner_pole", "start": 50, "stop": 700, "num": 2},
+            "metrics": ["settle_after_move"]}
+    MapResponse.model_validate(client.post("/api/v1/map", json=body).json())
+    spec = client.get("/openapi.json").json()
+    for path in ("/api/v1/analysis", "/api/v1/map"):
+        ok = spec["paths"][path]["post"]["responses"]["200"]["content"]["application/json"]
+        assert "$ref" in ok["schema"], path
+
+
+def test_the_3d_view_draws_a_wild_deflection_clamped():
+    from app.viewer.scene import make_pose
+    from flexarm_core import MODEL_DEFLECTION_LIMIT
+
+    wild = make_pose(0.0, -10.0, None, 0.03, 0.5)  # 10 rad of bending: metres off a 0.5 m beam
+    tip = np.hypot(*wild.tip[:2])
+    edge = make_pose(0.0, -MODEL_DEFLECTION_LIMIT, None, 0.03, 0.5)
+    assert tip == pytest.approx(np.hypot(*edge.tip[:2]), rel=1e-6) and tip < 0.51
+    np.testing.assert_allclose(wild.beam, edge.beam)

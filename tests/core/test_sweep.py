@@ -49,6 +49,17 @@ def test_unequal_columns_are_refused():
     assert e.value.field == "columns"
 
 
+def test_a_modal_base_sweeps_plant_fields_through_its_own_matrices():
+    # with beam mass the plant's modal matrices depend on the tip mass: each cell rebuilds them
+    base = Scenario().replace(**{"plant.beam_mass": 0.05, "plant.modes": 2, "duration": 1.5})
+    cols = {"plant.tip_mass": [0.02, 0.06], "controller.inner_pole": [100.0, 130.0],
+            "plant.damping_ratio": [0.0, 0.02]}
+    res = sweep_metrics(base, cols)
+    scs = [base.replace(**{k: v[i] for k, v in cols.items()}) for i in range(2)]
+    assert res.rows() == batch_metrics(scs)
+    assert res.rows()[0] != res.rows()[1]
+
+
 def test_a_sweep_over_a_modal_arm_equals_its_scenarios_run_one_by_one():
     # the modal plant's matrices depend on every plant field: such cells go through replace()
     from flexarm_core import Scenario, batch_metrics, sweep_metrics

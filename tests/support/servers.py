@@ -29,6 +29,7 @@ from .ports import free_port
 from .waiting import healthz, is_ready
 
 ROOT = Path(__file__).resolve().parents[2]
+STATIC_INDEX = ROOT / "app" / "static" / "index.html"  # the built dashboard
 WITH_VIEWER = True  # every test app carries the 3D viewer, as the real one does
 
 
