@@ -70,7 +70,7 @@ def test_result_fields_are_the_signal_rows():
     assert r.signals.shape == (len(SIGNALS), 1501)
     for i, name in enumerate(SIGNALS):
         assert np.shares_memory(getattr(r, name), r.signals) and np.array_equal(
-            getattr(r, name), r.signals[i])
+            getattr(r, name), r.signals[i], equal_nan=True)
     assert "__getattr__" not in type(r).__dict__
 
 

@@ -9,8 +9,11 @@ from flexarm_core import kernel as K
 def test_every_kernel_entry_point_is_stamped_with_all_kernel_sources():
     names = {p.name for p in kc._kernel_sources()}
     assert {"kernel_loop.py", "kernel_plant.py", "kernel_control.py", "kernel_metrics.py",
-            "kernel_slots.py", "discretize.py"} <= names
-    for fn in (K.run_one, K.run_batch, K.design_into, K.compute_metrics, K.step_plant):
+            "kernel_slots.py", "kernel_adaptive.py", "discretize.py"} <= names
+    from flexarm_core import kernel_adaptive as KA
+
+    for fn in (K.run_one, K.run_batch, K.design_into, K.compute_metrics, K.step_plant,
+               KA.adapt_step):
         locator = fn._cache._impl._locator
         assert isinstance(locator, kc._KernelStamp), fn
         assert locator.get_source_stamp() == ("flexarm-kernel-sources", kc._STAMP)
