@@ -142,7 +142,7 @@ def test_unstable_design_is_flagged_and_the_run_stays_finite():
     r = simulate(Scenario().replace(**{"controller.inner_pole": 1500.0}))
     assert not r.metrics["stable"] and r.metrics["spectral_radius"] > 1.0
     assert np.all(np.abs(r.u) <= 10.0)
-    assert np.isfinite(r.signals).all()
+    assert np.isfinite(r.signals[:-1]).all() and np.isnan(r.omega0_hat).all()  # adaptive off
 
 
 def test_anti_windup_helps_when_saturating():
