@@ -15,6 +15,8 @@ from typing import Literal
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
+from flexarm_core import SIGNALS
+
 from ..answers import StreamedAnswer
 from ..cancel import budget_of, run_simulation
 from ..errors import ApiError, responses
@@ -25,7 +27,7 @@ from .common import client_of, off_loop, scenario_from, settings_of
 
 router = APIRouter(prefix="/api/v1", tags=["simulate"])
 
-N_SIGNALS = 9  # arrays of section 4 held by a result (float64 each)
+N_SIGNALS = len(SIGNALS)  # arrays held by a result (float64 each)
 # results up to this many bytes of arrays (~58k samples) are made whole in a worker process;
 # larger ones are streamed in pieces from a thread, cancellable when the client hangs up
 WHOLE_IN_WORKER = 4 << 20

@@ -198,8 +198,12 @@ def test_csv_download(dash: Any, tmp_path: Any) -> None:
                                  headers={"Content-Type": "application/json"})
     server = urllib.request.urlopen(req, timeout=20).read().decode().strip().split("\n")
     assert len(server) == len(lines)
-    srow = list(map(float, server[-1].split(",")))
-    assert all(math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12) for a, b in zip(srow, last, strict=True))
+    # the server's CSV carries every signal (also the measured ones); the page's the plotted ones
+    scol = {name: float(v) if v else math.nan
+            for name, v in zip(server[0].split(","), server[-1].split(","), strict=True)}
+    assert set(lines[0].split(",")) <= set(scol)
+    assert all(math.isclose(scol[name], b, rel_tol=1e-9, abs_tol=1e-12)
+               for name, b in zip(lines[0].split(","), last, strict=True))
     # and the scenario as JSON
     with dash.page.expect_download(timeout=120_000) as dj:
         dash.page.click('[data-action="json"]')

@@ -84,7 +84,7 @@ def test_unknown_language_names_lang(client: TestClient, lang: str) -> None:
     ({"controller": {"gain": 3}}, "controller.gain"),
     ({"sample_time": 0.5}, "sample_time"),
     ({"reference": {"moves": [{"start": 1.0}, {"start": 1.2}]}}, "reference.moves.1.start"),
-    ({"reference": {"moves": []}}, "reference.moves"),
+    ({"reference": {"moves": [{"to": 1.0, "duration": 0.0}]}}, "reference.moves.0.duration"),
     ({"duration": 1e6}, "duration"),
 ])
 def test_bad_scenario_names_the_field(client: TestClient, body: dict, field: str) -> None:
