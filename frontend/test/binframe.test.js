@@ -25,7 +25,8 @@ describe('decodeChunk', () => {
       const names = Object.keys(json).filter((k) => Array.isArray(json[k]));
       expect(Object.keys(c).filter((k) => c[k] instanceof Float64Array)).toEqual(names);
       for (const name of names) {
-        const want = json[name].map((v) => (typeof v === 'string' ? SPECIAL[v] : v));
+        // JSON chunks carry null where a value is not finite (omega0_hat before identification)
+        const want = json[name].map((v) => (v === null ? NaN : typeof v === 'string' ? SPECIAL[v] : v));
         expect(c[name]).toBeInstanceOf(Float64Array);
         expect(c[name].length).toBe(want.length);
         for (let i = 0; i < want.length; i++) expect(Object.is(c[name][i], want[i])).toBe(true);
