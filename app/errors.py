@@ -46,6 +46,8 @@ class ErrorBody(BaseModel):
 _WHAT = {
     400: "Malformed request: JSON that does not parse or nests too deeply, a Host this server "
          "does not answer to, a bad tab id",
+    401: "No instructor token given (Authorization: Bearer <FLEXARM_INSTRUCTOR_TOKEN>)",
+    403: "The instructor token is wrong, or the class list is not enabled on this server",
     404: "No such resource (finished batch jobs expire)",
     409: "The resource is not in a state that allows this (e.g. CSV of an unfinished job)",
     413: "Request body larger than the server's FLEXARM_MAX_BODY_BYTES",

@@ -6,10 +6,11 @@ from typing import Any
 
 from fastapi import APIRouter, HTTPException, Request
 
+from ..errors import responses
 from ..lab import Lab
 from .common import off_loop
 
-router = APIRouter(prefix="/api/v1", tags=["lab"])
+router = APIRouter(prefix="/api/v1", tags=["lab"], responses=responses(401, 403, 404, 409, 413, 429, 503))
 
 
 def lab_of(request: Request) -> Lab:

@@ -9,10 +9,11 @@ from fastapi.responses import Response
 
 from flexarm_core import export_controller
 
+from ..errors import responses
 from ..schemas import ScenarioModel
 from .common import off_loop, scenario_from, settings_of
 
-router = APIRouter(prefix="/api/v1", tags=["export"])
+router = APIRouter(prefix="/api/v1", tags=["export"], responses=responses(404, 409, 413, 429, 503))
 
 
 @router.post("/export", response_class=Response,

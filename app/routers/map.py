@@ -23,12 +23,13 @@ from flexarm_core import (
     pole_map,
 )
 
+from ..errors import responses
 from ..payloads import dumps, map_payload
 from ..schemas import MapRequest, MapResponse, MetricCatalogue, to_scenario
 from ..settings import Settings
 from .common import check_limits, off_loop, settings_of
 
-router = APIRouter(prefix="/api/v1", tags=["map"])
+router = APIRouter(prefix="/api/v1", tags=["map"], responses=responses(404, 409, 413, 429, 503))
 
 _CATALOGUE = {"metrics": [{"name": k, "unit": METRIC_UNITS.get(k, "-"), "definition": v}
                           for k, v in METRIC_DEFINITIONS.items()],

@@ -20,13 +20,14 @@ from ..classlist import class_csv
 from ..db import SessionClosedError, StorageFullError
 from ..db.models import EXERCISE_ID_LEN, STUDENT_LEN
 from ..db.store import MAX_PAGE, NewSubmission
+from ..errors import responses
 from ..exercises import check, locked_changes
 from ..lab import FieldError
 from ..payloads import dumps
 from .common import check_limits, client_of, off_loop, settings_of
 from .exercises import lab_of
 
-router = APIRouter(prefix="/api/v1", tags=["lab"])
+router = APIRouter(prefix="/api/v1", tags=["lab"], responses=responses(401, 403, 404, 409, 413, 429, 503))
 KEY_PATTERN = r"^[A-Za-z0-9_-]{16,128}$"
 
 
