@@ -43,7 +43,7 @@ def test_simulate_json_equals_the_library(client):
     data = r.json()
     ref = simulate(Scenario.from_dict(body))
     for i, name in enumerate(SIGNALS):
-        np.testing.assert_array_equal(np.array(data[name]), ref.signals[i])
+        np.testing.assert_array_equal(np.array(data[name], dtype=float), ref.signals[i])
     assert data["metrics"] == ref.metrics
 
 
@@ -56,9 +56,9 @@ def test_simulate_csv_equals_json(client):
         rows = list(csv.reader(io.StringIO(r.text)))
         assert rows[0] == list(SIGNALS)
         assert len(rows) == 1 + 501
-        table = np.array(rows[1:], dtype=float)
+        table = np.array([[float(v) if v else np.nan for v in row] for row in rows[1:]])
         for i, name in enumerate(SIGNALS):
-            np.testing.assert_array_equal(table[:, i], np.array(js[name]))
+            np.testing.assert_array_equal(table[:, i], np.array(js[name], dtype=float))
 
 
 def test_presets_are_lessons(client):

@@ -57,7 +57,7 @@ def test_stream_equals_simulate(server):
     assert n_chunks >= 10  # small enough that plots fill as chunks arrive
     ref = httpx.post(f"{server.url}/api/v1/simulate", json=scenario, timeout=30).json()
     for name in SIGNALS:
-        np.testing.assert_array_equal(streamed[name], np.array(ref[name]))
+        np.testing.assert_array_equal(np.array(streamed[name], dtype=float), np.array(ref[name], dtype=float))
     assert frames[-1]["type"] == "done" and frames[-1]["metrics"] == ref["metrics"]
 
 
@@ -253,7 +253,7 @@ def test_binary_stream_equals_json_stream_and_simulate(server):
     ref = httpx.post(f"{server.url}/api/v1/simulate", json=scenario, timeout=30).json()
     for name in SIGNALS:
         np.testing.assert_array_equal(streamed[name], as_json[name])
-        np.testing.assert_array_equal(streamed[name], np.array(ref[name]))
+        np.testing.assert_array_equal(np.array(streamed[name], dtype=float), np.array(ref[name], dtype=float))
     assert json.loads(raw[-1])["metrics"] == jframes[-1]["metrics"] == ref["metrics"]
     # the JSON run's chunk frames were text
     assert sum(len(m) for m in raw[1:-1]) < 0.6 * sum(len(json.dumps(f)) for f in jframes[1:-1])
