@@ -71,7 +71,7 @@ def test_loads_without_console_errors(new_page: Any) -> None:
     filled = p.page.evaluate("window.__flexarm.run.current.filled")
     assert filled == 1501
     # the ideal overlay arrived (POST /simulate)
-    p.page.wait_for_function("document.querySelector('[data-ideal=max_abs_error]').textContent !== '—'")
+    p.page.wait_for_function("() => document.querySelector('[data-ideal=max_abs_error]').textContent !== '—'")
     time.sleep(1.0)  # let the 3D frame settle and anything late be logged
     p.shot("dashboard_load")
     assert p.errors == [], p.errors
@@ -285,7 +285,7 @@ def test_viser_iframe_per_tab(new_page: Any) -> None:
     assert a.page.evaluate("window.__tabId") == ids[0]
     # replay: the server answers with a replay frame and the time cursor restarts
     a.page.click('[data-action="replay"]')
-    a.page.wait_for_function("window.__lastReplay", timeout=120_000)
+    a.page.wait_for_function("() => window.__lastReplay", timeout=120_000)
     assert a.errors == [] and b.errors == []
 
 

@@ -43,7 +43,7 @@ def test_swagger_ui_renders_every_operation_offline(server_url: str, browser: An
     ctx, page, blocked, errors = _offline_page(browser, server_url)
     try:
         page.goto(f"{server_url}/docs", wait_until="load", timeout=60_000)
-        page.wait_for_function(f"document.querySelectorAll('.opblock').length >= {len(ops)}",
+        page.wait_for_function(f"() => document.querySelectorAll('.opblock').length >= {len(ops)}",
                                timeout=120_000, polling=200)
         shown = page.evaluate("""() => Array.from(document.querySelectorAll('.opblock'), (b) => [
             b.querySelector('.opblock-summary-method')?.textContent.trim(),
@@ -62,8 +62,9 @@ def test_redoc_renders_the_api_offline(server_url: str, browser: Any) -> None:
     try:
         page.goto(f"{server_url}/redoc", wait_until="load", timeout=60_000)
         # redoc renders one section per operation, each headed by its summary
-        page.wait_for_function("document.querySelectorAll('[data-section-id^=\"operation/\"]').length > 0",
-                               timeout=120_000, polling=200)
+        page.wait_for_function(
+            "() => document.querySelectorAll('[data-section-id^=\"operation/\"]').length > 0",
+            timeout=120_000, polling=200)
         n = page.evaluate("document.querySelectorAll('[data-section-id^=\"operation/\"]').length")
         assert n == len(ops)
         text = page.inner_text("body")

@@ -28,7 +28,11 @@ def _health(url: str) -> dict[str, Any]:
 
 
 def test_a_short_class_is_served_correctly() -> None:
-    with ServerProcess() as srv:
+    # one load generator stands in for a whole class on one address: the per-client limits
+    # (FLEXARM_MAX_*_PER_CLIENT) are raised to the class, as benchmarks/load_class.py does
+    size = str(max(CLIENTS, TABS) + 2)
+    with ServerProcess(env={"FLEXARM_MAX_STREAMS_PER_CLIENT": size,
+                            "FLEXARM_MAX_BRIDGES_PER_CLIENT": size}) as srv:
         out = asyncio.run(asyncio.wait_for(
             run_load(srv.url, clients=CLIENTS, seconds=SECONDS, interval=0.1, tabs=TABS,
                         validate=True, keep_viser_frames=2000, linger=1.5), 120))

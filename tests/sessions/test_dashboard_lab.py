@@ -50,7 +50,7 @@ def open_exercise(page_factory: Any, url: str, query: str = "") -> Any:  # noqa:
     page = page_factory()
     page.goto(f"{url}/?exercise=paper_figures{query}", wait_until="load")
     wait_run(page)
-    page.wait_for_function("window.__lab && window.__lab.exercise === 'paper_figures'"
+    page.wait_for_function("() => window.__lab && window.__lab.exercise === 'paper_figures'"
                            " && window.__lab.checks.every(c => c.passed !== null)")
     return page
 
@@ -82,7 +82,7 @@ def test_checks_turn_green_as_the_slider_reaches_the_target_then_hand_in(
         seen.append(checks(page)["max_abs_error"])
     assert seen == ["false", "false", "true"], seen
     assert page.get_attribute("[data-ex-checks]", "data-all-passed") == "true"
-    page.wait_for_function("location.search.startsWith('?exercise=paper_figures&')")  # shareable
+    page.wait_for_function("() => location.search.startsWith('?exercise=paper_figures&')")  # shareable
     shot(page, "exercise_checks_passed")
     # hand in with a name that carries markup: the server grades it (passed) and keeps the name
     name = "<i>Zoë</i> & <script>x</script>"
@@ -111,7 +111,7 @@ def test_checks_turn_green_as_the_slider_reaches_the_target_then_hand_in(
     back = page_factory()
     back.goto(lab_server.url + href)
     wait_run(back)
-    back.wait_for_function("window.__lab && window.__lab.allPassed === true")
+    back.wait_for_function("() => window.__lab && window.__lab.allPassed === true")
     assert back.evaluate("window.__flexarm.run.current.scenario.controller.outer_pole") == 12.0
     assert page.errors == [], page.errors
 
@@ -197,22 +197,23 @@ def test_saved_designs_and_json_import(page_factory: Any, lab_server: Any, tmp_p
     page.reload(wait_until="load")
     wait_run(page)
     page.click('[data-design="paper a=12"] [data-action="load-design"]')
-    page.wait_for_function("window.__flexarm.state.values['controller.outer_pole'] === 12")
+    page.wait_for_function("() => window.__flexarm.state.values['controller.outer_pole'] === 12")
     page.click('[data-design="paper a=12"] [data-action="delete-design"]')
-    page.wait_for_function("!document.querySelector('[data-design=\"paper a=12\"]')")
+    page.wait_for_function("() => !document.querySelector('[data-design=\"paper a=12\"]')")
     # JSON import of an exported run: inside the exercise only the free fields are taken
     run_file = tmp_path / "run.json"
     run_file.write_text(json.dumps({"exercise": "paper_figures", "scenario": {
         "controller": {"outer_pole": 13.0, "inner_pole": 120.0}, "plant": {"tip_mass": 0.2}}}))
     page.set_input_files('[name="import_json"]', str(run_file))
-    page.wait_for_function("window.__flexarm.state.values['controller.outer_pole'] === 13")
+    page.wait_for_function("() => window.__flexarm.state.values['controller.outer_pole'] === 13")
     vals = page.evaluate("window.__flexarm.state.values")
     assert vals["controller.inner_pole"] == 120.0 and vals["plant.tip_mass"] == 0.03
     # a broken file is refused with a message, nothing changes
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     page.set_input_files('[name="import_json"]', str(bad))
-    page.wait_for_function("document.querySelector('[data-toast]').textContent.includes('Import: not JSON')")
+    page.wait_for_function(
+        "() => document.querySelector('[data-toast]').textContent.includes('Import: not JSON')")
     assert page.evaluate("window.__flexarm.state.values['controller.outer_pole']") == 13
 
 
@@ -220,7 +221,7 @@ def test_an_exercise_text_with_markup_is_shown_as_text(page_factory: Any, lab_se
     page = page_factory()
     page.goto(f"{lab_server.url}/?exercise=markup", wait_until="load")
     wait_run(page)
-    page.wait_for_function("window.__lab && window.__lab.exercise === 'markup'")
+    page.wait_for_function("() => window.__lab && window.__lab.exercise === 'markup'")
     assert page.inner_text("[data-ex-goal]") == MARKUP_GOAL
     assert page.locator("[data-ex-goal] img, [data-ex-goal] i").count() == 0
     option = page.locator('select[name="exercise"] option[value="markup"]')
