@@ -198,20 +198,24 @@ def test_sigterm_during_expensive_work_exits_within_10_s() -> None:
         answers: list[Any] = []
 
         def heavy(i: int) -> None:
-            try:
-                r = httpx.post(f"{srv.url}/api/v1/simulate", json=EXPENSIVE, headers=student(42 + i),
-                               timeout=60)
-                answers.append(r.status_code)
-            except httpx.HTTPError as e:
-                answers.append(type(e).__name__)
+            # the budget stops each expensive run within a fraction of a second: keep sending
+            # them, so that simulations are in flight whenever the signal comes
+            while True:
+                try:
+                    r = httpx.post(f"{srv.url}/api/v1/simulate", json=EXPENSIVE,
+                                   headers=student(42 + i), timeout=60)
+                    answers.append(r.status_code)
+                except httpx.HTTPError as e:
+                    answers.append(type(e).__name__)
+                    return
 
         threads = [threading.Thread(target=heavy, args=(i,)) for i in range(4)]
         for t in threads:
             t.start()
         wait_until(lambda: httpx.get(f"{srv.url}/healthz", timeout=10).json()["jobs"] == 1, 60,
                    "the job running")
-        wait_until(lambda: httpx.get(f"{srv.url}/healthz", timeout=10).json()["requests"] == 4, 60,
-                   "the four simulations in flight")
+        wait_until(lambda: httpx.get(f"{srv.url}/healthz", timeout=10).json()["requests"] >= 2, 120,
+                   "simulations in flight", step=0.05)
         srv.proc.send_signal(signal.SIGTERM)
         t0 = time.monotonic()
         rc = srv.proc.wait(30)
