@@ -138,7 +138,7 @@ def test_massless_one_mode_default_is_bit_for_bit_the_one_mode_kernel():
         r = simulate(sc)
         assert pack_plant(sc)[0].size == 0  # the one-mode path runs
         out, _ = _run_one(sc, np.empty(0))
-        assert np.array_equal(r.signals, out)
+        assert np.array_equal(r.signals, out, equal_nan=True)  # omega0_hat: NaN (not adaptive)
         assert r.plant_state is None
 
 
