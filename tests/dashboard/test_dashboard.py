@@ -293,7 +293,7 @@ def test_analysis_view(dash: Any) -> None:
     dash.page.click('[data-view="analysis"]')
     sr = dash.page.locator('[data-analysis="spectral_radius"]')
     dash.page.wait_for_function(
-        "document.querySelector('[data-analysis=spectral_radius]').textContent !== '—'")
+        "() => document.querySelector('[data-analysis=spectral_radius]').textContent !== '—'")
     first = float(sr.inner_text())
     assert 0 < first < 1
     pm = dash.page.locator('#margin-table tr[data-margins="inner"] [data-margin="phase_margin"]')
@@ -309,7 +309,7 @@ def test_analysis_view(dash: Any) -> None:
     dash.page.fill('[name="sweep_n"]', "9")
     dash.page.click('[data-action="sweep"]')
     dash.page.wait_for_function(
-        "document.querySelector('[data-sweep-status]').textContent.startsWith('done')", timeout=120_000)
+        "() => document.querySelector('[data-sweep-status]').textContent.startsWith('done')", timeout=120_000)
     prog = dash.page.evaluate(
         "() => { const p = document.querySelector('#sweep-progress'); return [p.value, p.max]; }")
     assert prog == [9, 9]
