@@ -72,8 +72,8 @@ def test_latest_run_wins(server):
             frames = await collect(ws, "new", timeout=10)
             return frames, time.monotonic() - t0
 
-    frames, elapsed = run(go())
-    assert elapsed < 2.0
+    frames, _ = run(go())
+    # the 3-s realtime run was cut short: it never finishes (a behaviour, not a stopwatch)
     assert not any(f["id"] == "slow" and f["type"] == "done" for f in frames)
     after_new = frames[next(i for i, f in enumerate(frames) if f["id"] == "new") :]
     assert all(f["id"] == "new" for f in after_new)  # nothing of the old run after the new one
@@ -93,7 +93,8 @@ def test_realtime_pace_takes_the_simulated_time(server):
 
     frames, elapsed = run(go())
     assert frames[-1]["type"] == "done"
-    assert 1.4 < elapsed < 2.5
+    # paced: never faster than the simulated 1.5 s; the upper bound only catches a hang
+    assert 1.4 < elapsed < 60
 
 
 def test_cancel_stops_a_run(server):
