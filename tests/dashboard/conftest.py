@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 
-from tests.support.browser import chromium_path, in_ci, launch_chromium
+from tests.support.browser import chromium_browser, unavailable
 from tests.support.servers import ROOT, running_server
 
 STATIC_INDEX = ROOT / "app" / "static" / "index.html"
@@ -23,16 +23,10 @@ WAIT_MS = 120_000
 VIEWPORT = {"width": 1500, "height": 1000}
 
 
-def _unavailable(reason: str) -> None:
-    if in_ci():
-        pytest.fail(f"{reason} (CI=true: browser tests must run)", pytrace=False)
-    pytest.skip(reason)
-
-
 @pytest.fixture(scope="package")
 def server_url() -> Iterator[str]:
     if not STATIC_INDEX.exists():
-        _unavailable("the dashboard is not built (make frontend / cd frontend && npm run build)")
+        unavailable("the dashboard is not built (make frontend / cd frontend && npm run build)")
     log = ROOT / "artifacts" / "dashboard_server.log"
     log.parent.mkdir(parents=True, exist_ok=True)
     with running_server(log_path=log) as url:
@@ -41,18 +35,8 @@ def server_url() -> Iterator[str]:
 
 @pytest.fixture(scope="package")
 def browser() -> Iterator[Any]:
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        _unavailable("the playwright package is not installed")
-    if chromium_path() is None:
-        _unavailable("chromium is not installed (apt-get install chromium)")
-    with sync_playwright() as p:
-        b = launch_chromium(p)
-        try:
-            yield b
-        finally:
-            b.close()
+    with chromium_browser() as b:
+        yield b
 
 
 class Page:

@@ -8,7 +8,8 @@ from typing import Any
 
 import pytest
 
-from tests.dashboard.conftest import SCREENSHOTS, WAIT_MS, Page, _unavailable
+from tests.dashboard.conftest import SCREENSHOTS, WAIT_MS, Page
+from tests.support.browser import unavailable as _unavailable
 from tests.support.servers import ROOT
 
 AXE = ROOT / "frontend" / "node_modules" / "axe-core" / "axe.min.js"

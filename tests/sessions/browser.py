@@ -11,19 +11,13 @@ from typing import Any
 import pytest
 
 from app.settings import Settings
-from tests.support.browser import chromium_path, in_ci, launch_chromium
+from tests.support.browser import chromium_browser, unavailable
 from tests.support.servers import ROOT, LiveServer
 
 TOKEN = "instructor-secret-browser"
 INSTRUCTOR_HTML = ROOT / "app" / "static" / "instructor.html"
 MARKUP_TITLE = "<b>Bold</b> title"
 MARKUP_GOAL = '<img src=x onerror="window.__pwned=1"> reach the <i>target</i>'
-
-
-def unavailable(reason: str) -> None:
-    if in_ci():
-        pytest.fail(f"{reason} (CI=true: browser tests must run)", pytrace=False)
-    pytest.skip(reason)
 
 
 @pytest.fixture(scope="module")
@@ -47,18 +41,8 @@ def lab_server(tmp_path_factory: Any) -> Iterator[LiveServer]:
 
 @pytest.fixture(scope="module")
 def chromium() -> Iterator[Any]:
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        unavailable("the playwright package is not installed")
-    if chromium_path() is None:
-        unavailable("chromium is not installed (apt-get install chromium)")
-    with sync_playwright() as p:
-        b = launch_chromium(p)
-        try:
-            yield b
-        finally:
-            b.close()
+    with chromium_browser() as b:
+        yield b
 
 
 @pytest.fixture

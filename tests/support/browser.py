@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 CHROMIUM_ARGS = [
     "--no-sandbox",
@@ -48,3 +50,29 @@ def viser_frame(page: Any, timeout: float = 30.0) -> Any:
                 return f
         page.wait_for_timeout(100)
     raise TimeoutError("the 3D iframe never loaded /viser/")
+
+
+def unavailable(reason: str) -> NoReturn:
+    """A browser test's missing part: a skip on a developer's machine, a failure under CI=true."""
+    import pytest
+
+    if in_ci():
+        pytest.fail(f"{reason} (CI=true: browser tests must run)", pytrace=False)
+    pytest.skip(reason)
+
+
+@contextlib.contextmanager
+def chromium_browser() -> Iterator[Any]:
+    """Playwright driving Debian's chromium, for a fixture; `unavailable` when either is missing."""
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        unavailable("the playwright package is not installed")
+    if chromium_path() is None:
+        unavailable("chromium is not installed (apt-get install chromium)")
+    with sync_playwright() as p:
+        b = launch_chromium(p)
+        try:
+            yield b
+        finally:
+            b.close()
