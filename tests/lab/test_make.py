@@ -35,7 +35,7 @@ def _project(tmp: Path, venv_python_version: str | None) -> Path:
 def _make_n(tmp: Path) -> str:
     if shutil.which("make") is None:
         pytest.fail("make is not installed")
-    p = subprocess.run(["make", "-n", "install", f"PYTHON={sys.executable}"], cwd=tmp,
+    p = subprocess.run(["make", "-n", "--no-print-directory", "install", f"PYTHON={sys.executable}"], cwd=tmp,
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     return p.stdout
@@ -43,7 +43,9 @@ def _make_n(tmp: Path) -> str:
 
 def test_a_venv_of_this_python_is_left_alone(tmp_path: Path) -> None:
     out = _make_n(_project(tmp_path, THIS))
-    assert "venv" not in out and "pip install" not in out, out
+    # Under `make test` the outer make's MAKEFLAGS add "Entering directory <tmp>" lines, and pytest's
+    # tmp dir is named after this test, so look for the commands, not the word.
+    assert "-m venv" not in out and "rm -rf .venv" not in out and "pip install" not in out, out
 
 
 @pytest.mark.parametrize("other", ["3.9.18", None])  # another version; a .venv whose python is gone
