@@ -35,6 +35,7 @@ from .errors import validation_payload
 from .payloads import dumps, encode_stream, result_csv, result_payload
 from .schemas import ScenarioModel, to_scenario
 from .settings import Settings
+from .streamqueue import StreamQueue
 
 __all__ = ["SimPool", "StreamError", "StreamRun", "parse_scenario", "stream_task"]
 
@@ -193,6 +194,9 @@ class SimPool:
         self._lock = threading.Lock()
         self._exec = self._new()
         self.restarts = 0
+        # stream runs reach the pool through a fair, latest-wins line (one per worker in
+        # flight, plus one so that no worker idles between runs)
+        self.streams = StreamQueue(self, self.processes + 1)
 
     def _new(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(self.processes, mp_context=self._ctx, initializer=_init,

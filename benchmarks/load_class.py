@@ -70,7 +70,8 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
     try:
         out = await run_load(base_url, clients=args.clients, seconds=args.seconds,
                              interval=args.interval, tabs=args.tabs, seed=args.seed,
-                             validate=args.validate, values=args.values, fmt=args.format)
+                             validate=args.validate, values=args.values, fmt=args.format,
+                             chunk=args.chunk or None)
     finally:
         sampler.cancel()
     wall = time.perf_counter() - t0
@@ -97,7 +98,8 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
         for k in range(1, args.passes):
             o = await run_load(base_url, clients=args.clients, seconds=args.seconds,
                                interval=args.interval, tabs=args.tabs, seed=args.seed + k,
-                               tab_seed=args.seed, values=args.values, fmt=args.format)
+                               tab_seed=args.seed, values=args.values, fmt=args.format,
+                               chunk=args.chunk or None)
             again.append({"errors": o["errors"], "p95_ms": o["request_to_done_ms"]["p95"],
                           "completed": o["runs"]["completed"], "rss_mib_after": rss_mib(pid)})
             out["errors"] += o["errors"]
@@ -138,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="parameter values: arbitrary floats (number boxes, scripts) or slider steps")
     ap.add_argument("--format", choices=("binary", "json"), default="binary",
                     help="chunk frames asked for (the dashboard asks binary)")
+    ap.add_argument("--chunk", type=int, default=4096,
+                    help="samples per chunk frame asked (the dashboard asks 4096 at fast pace: "
+                         "a default run in one frame); 0: the server's default (100)")
     ap.add_argument("--p95-target", type=float, default=150.0, help="p95 request-to-done target [ms]")
     ap.add_argument("--completed-target", type=float, default=0.9,
                     help="fraction of runs that must complete (not superseded)")
@@ -188,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
             srv_fig["rss_mib_growth"]["per_pass"] = steps
             rss_ok = steps[-1] <= args.rss_slack / 4
     out["config"] = {k: getattr(args, k) for k in ("clients", "seconds", "interval", "tabs", "seed",
-                                                   "passes", "validate", "values", "format")}
+                                                   "passes", "validate", "values", "format", "chunk")}
     out["targets"] = {"zero_errors": out["errors"] == 0,
                       f"p95_le_{args.p95_target:g}ms": p95 is not None and p95 <= args.p95_target,
                       "memory_flat": rss_ok,

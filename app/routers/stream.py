@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import concurrent.futures
 import contextlib
 import logging
 import uuid
@@ -19,6 +18,7 @@ from ..limits import ClientLimitError, json_depth_exceeds
 from ..origin import origin_allowed
 from ..payloads import dumps
 from ..settings import Settings
+from ..streamqueue import Ticket
 from ..tabs import TAB_RE, TAB_RULE
 from ..workers import SimPool, StreamError, StreamRun, stream_task
 from .common import client_of
@@ -29,6 +29,9 @@ if TYPE_CHECKING:
 router = APIRouter(tags=["stream"])
 log = logging.getLogger("flexarm.stream")
 MAX_ID = 128
+# samples per chunk frame a run may ask for ("chunk"): a whole default run (1,501 samples) fits
+# one frame; the bound keeps a frame under ~1.6 MB binary (12 signals x 8 B) / ~2.5 MB of JSON
+MIN_CHUNK, MAX_CHUNK = 10, 16384
 
 
 class Stream:
@@ -45,7 +48,7 @@ class Stream:
         self.send_lock = asyncio.Lock()
         self.closed = False
         self.last_id: str | int | None = None
-        self.inflight: concurrent.futures.Future[Any] | None = None  # this socket's simulation
+        self.inflight: Ticket | None = None  # this socket's run in the line or in a worker
         self.receiver: asyncio.Task[Any] | None = None  # the connection's receive loop
         self.dropped = False
 
@@ -90,10 +93,8 @@ class Stream:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await self.task
         self.task = None
-        if self.inflight is not None:
-            # still queued for a worker: withdrawn, it never runs. One already running in a
-            # worker finishes (a stream run takes a few ms; the core's budget bounds the rest).
-            self.inflight.cancel()
+        # a run still waiting in the line was cancelled with its task (it never runs); one
+        # already in a worker finishes (a stream run takes a ms; the core's budget bounds it)
 
     async def handle(self, text: str) -> None:
         if len(text) > self.settings.ws_max_message:
@@ -125,8 +126,14 @@ class Stream:
             if fmt not in ("json", "binary"):
                 await self.error(run_id, f"format: must be 'json' or 'binary', got {fmt!r}", "format")
                 return
+            chunk = msg.get("chunk", self.settings.stream_chunk)
+            if (not isinstance(chunk, int) or isinstance(chunk, bool)
+                    or not MIN_CHUNK <= chunk <= MAX_CHUNK):
+                await self.error(run_id, f"chunk: must be an integer number of samples in "
+                                         f"[{MIN_CHUNK}, {MAX_CHUNK}], got {chunk!r}", "chunk")
+                return
             self.last_id = run_id
-            self.task = asyncio.create_task(self.run(run_id, msg.get("scenario"), pace, fmt))
+            self.task = asyncio.create_task(self.run(run_id, msg.get("scenario"), pace, fmt, chunk))
         elif kind == "cancel":
             await self.cancel()
             await self.send(dumps({"type": "cancelled", "id": self.last_id}))
@@ -160,20 +167,23 @@ class Stream:
         except ValueError as e:
             log.warning("3D view: run not played: %s", e)
 
-    async def run(self, run_id: Any, scenario: Any, pace: str, fmt: str = "json") -> None:
+    async def run(self, run_id: Any, scenario: Any, pace: str, fmt: str = "json",
+                  chunk: int | None = None) -> None:
+        chunk = chunk or self.settings.stream_chunk
         try:
-            # a cancelled run's simulation keeps its worker until it returns (a queued one was
-            # withdrawn by cancel()): wait for it, so one socket never holds more than one
-            # worker of the shared pool
-            if self.inflight is not None and not self.inflight.done():
-                with contextlib.suppress(Exception):
-                    await asyncio.wrap_future(self.inflight)
-            # validation, simulation and encoding all happen in a worker process (app/workers.py)
+            # a cancelled run's simulation keeps its worker until it returns: wait for it, so
+            # one socket never holds more than one worker of the shared pool
+            # (a superseded run still waiting in the line is replaced there, keeping its turn)
+            t = self.inflight
+            if t is not None and t.running is not None and not t.settled.done():
+                await asyncio.shield(t.settled)
+            # validation, simulation and encoding all happen in a worker process
+            # (app/workers.py), reached through the fair line of app/streamqueue.py
             for attempt in (1, 2):
-                self.inflight = self.procs.submit(stream_task, scenario, run_id,
-                                                  self.settings.stream_chunk, fmt)
+                self.inflight = self.procs.streams.submit(self, stream_task, scenario, run_id,
+                                                          chunk, fmt)
                 try:
-                    out = await asyncio.wrap_future(self.inflight)
+                    out = await self.inflight.result
                     break
                 except BrokenProcessPool:  # a worker died under it: once more on the new pool
                     if attempt == 2:
@@ -187,7 +197,6 @@ class Stream:
             if self.viewer is not None:
                 self.play(self.viewer, out)
             t0 = loop.time()
-            chunk = self.settings.stream_chunk
             n = len(out.t)
             for i, frame in enumerate(frames[1:-1]):
                 if pace == "realtime":
@@ -260,5 +269,6 @@ async def stream(ws: WebSocket, settings: SettingsDep, viewer: ViewerDep) -> Non
     finally:
         s.closed = True
         await s.cancel()
+        st.procs.streams.withdraw(s)
         st.streams -= 1
         st.stream_slots.release(client)

@@ -51,6 +51,7 @@ class Tab:
     last_index: int = -1  # index of the last pose sent to this tab's clients
     clients: dict[int, ClientScene] = field(default_factory=dict)
     touched: float = field(default_factory=time.monotonic)
+    last_shown: tuple[Any, ...] | None = None  # what the last pushed pose was made of
 
     def index_at(self, now: float) -> tuple[int, bool]:
         """Sample shown at ``now`` (searchsorted on t of the wall-clock elapsed time since
@@ -153,6 +154,13 @@ def _deflection(modal: Any, shapes: Any, n: int) -> np.ndarray:
     return q.T @ ph
 
 
+def pose_key(run: Run, i: int) -> tuple[Any, ...]:
+    """Everything ``run_pose(run, i)`` depends on: equal keys make equal poses."""
+    ref = None if run.theta_ref is None else float(run.theta_ref[i])
+    w = None if run.deflection is None else run.deflection[i].tobytes()
+    return (float(run.theta_m[i]), float(run.theta_t[i]), ref, run.tip_mass, run.length, w)
+
+
 def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[tuple[Run, int, list[ClientScene]]]:
     """One tick's work (the caller holds the lock of ``tabs`` and ``active``): for every
     animating tab whose sample changed, the run, the sample index at ``now`` and the tab's
@@ -166,8 +174,13 @@ def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[tuple[Run, i
             continue
         i, final = st.index_at(now)
         if i != st.last_index:
-            work.append((st.run, i, list(st.clients.values())))
             st.last_index = i
+            # an arm at rest (before a move starts, a run restarted every 100 ms by a drag, a
+            # settled hold) shows the same pose tick after tick: pushed once, not 30 times a second
+            key = pose_key(st.run, i)
+            if key != st.last_shown:
+                st.last_shown = key
+                work.append((st.run, i, list(st.clients.values())))
         if final:
             st.playing = False
             active.discard(tab)

@@ -143,8 +143,9 @@ class StreamClient:
     generator, which shares the machine, cheap) and other frames are parsed in full."""
 
     def __init__(self, base_ws: str, tab: str, rng: random.Random, validate: bool,
-                 values: str = "slider", fmt: str = "json") -> None:
+                 values: str = "slider", fmt: str = "json", chunk: int | None = None) -> None:
         self.url = f"{base_ws}/api/v1/stream?tab={tab}"
+        self.chunk = chunk  # samples per chunk frame asked (None: the server's default)
         self.st = StreamStats(tab)
         self.rng = rng
         self.validate = validate
@@ -190,6 +191,8 @@ class StreamClient:
         run_id = f"{self.st.tab}-{self.st.sent}"
         msg = {"type": "run", "id": run_id, "scenario": self.scenario(), "pace": "fast",
                "format": self.fmt}
+        if self.chunk is not None:
+            msg["chunk"] = self.chunk
         self.sent_at[run_id] = time.perf_counter()
         self.st.last_sent = run_id
         self.st.sent += 1
@@ -395,7 +398,8 @@ async def _probe(base_ws: str, stop: asyncio.Event, out: list[float], errors: li
 async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, interval: float = 0.1,
                    tabs: int = 30, seed: int = 0, validate: bool = False, keep_viser_frames: int = 0,
                    drain: float = 15.0, linger: float = 0.0, tab_seed: int | None = None,
-                   values: str = "slider", fmt: str = "json") -> dict[str, Any]:
+                   values: str = "slider", fmt: str = "json",
+                   chunk: int | None = None) -> dict[str, Any]:
     """Run the class against a server at `base_url`; returns the figures and the clients.
     `linger`: seconds the 3D views stay open after the last run completed (a run restarts its
     tab's playback, so during the drags the arms mostly show the start of each run)."""
@@ -405,7 +409,7 @@ async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, i
     id_rng = random.Random(seed if tab_seed is None else tab_seed)
     ids = [f"lab{i}x{id_rng.getrandbits(48):012x}" for i in range(max(clients, tabs))]
     streams = [StreamClient(base_ws, ids[i], random.Random(rng.getrandbits(64)), validate,
-                            values, fmt) for i in range(clients)]
+                            values, fmt, chunk) for i in range(clients)]
     views = [ViserTab(base_ws, ids[i], keep_viser_frames) for i in range(tabs)]
     setup_errors: list[str] = []
     probe_rtt: list[float] = []

@@ -1,0 +1,127 @@
+"""Stream runs to the worker pool, fairly, for latest-wins clients (issue 13).
+
+Handing every run straight to the pool's FIFO collapses under a class: each new run of a
+socket withdrew the one it superseded and queued at the back, behind every other socket's run,
+so once the pool fell a little behind, a run waited longer than the 100 ms until its successor
+and was withdrawn before it ran (measured: 100 clients at 10 runs/s each, 1.8 % completed).
+
+Here each socket (``key``) has at most one run waiting: a newer run replaces it *in its place
+in the line*, and sockets are served round robin with at most ``depth`` runs in the pool at a
+time (one per worker plus one, so no worker idles between runs; the pool's own queue stays
+short, so nothing waits there unreplaceably). A socket is served at most once per turn of the
+line whatever it sends, and the run served is always its latest.
+
+Everything here runs on the event loop: no lock. The pool's futures complete on its manager
+thread; their results come back through ``call_soon_threadsafe``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import functools
+from collections import OrderedDict
+from collections.abc import Hashable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+__all__ = ["Pool", "StreamQueue", "Ticket"]
+
+
+class Pool(Protocol):
+    def submit(self, fn: Any, *args: Any) -> concurrent.futures.Future[Any]: ...
+
+
+@dataclass(eq=False)
+class Ticket:
+    """One run in the line. ``result`` is its answer (cancelled if superseded before it ran or
+    if the caller gave up); ``settled`` completes once it no longer holds or waits for a worker
+    (done, refused or dropped), whatever happened to ``result``."""
+
+    fn: Any
+    args: tuple[Any, ...]
+    result: asyncio.Future[Any]
+    settled: asyncio.Future[None]
+    running: concurrent.futures.Future[Any] | None = field(default=None)
+
+
+class StreamQueue:
+    """Round-robin line of sockets in front of a process pool; see the module docstring."""
+
+    def __init__(self, pool: Pool, depth: int) -> None:
+        if depth < 1:
+            raise ValueError("depth: must be >= 1")
+        self.pool = pool
+        self.depth = int(depth)
+        self._line: OrderedDict[Hashable, Ticket] = OrderedDict()  # oldest turn first
+        self.in_pool = 0
+        self.replaced = 0  # runs superseded while waiting (counted for /healthz and tests)
+        self.served = 0
+
+    @property
+    def waiting(self) -> int:
+        return len(self._line)
+
+    def submit(self, key: Hashable, fn: Any, *args: Any) -> Ticket:
+        """Queue ``fn(*args)`` for ``key``, replacing (and cancelling) the run ``key`` still has
+        waiting, in the same place in the line."""
+        loop = asyncio.get_running_loop()
+        t = Ticket(fn, args, loop.create_future(), loop.create_future())
+        old = self._line.get(key)
+        if old is not None:
+            self.replaced += 1
+            _drop(old)
+        self._line[key] = t  # an existing key keeps its position in an OrderedDict
+        self._pump()
+        return t
+
+    def withdraw(self, key: Hashable) -> None:
+        """Drop ``key``'s waiting run (a socket that closed or cancelled)."""
+        old = self._line.pop(key, None)
+        if old is not None:
+            _drop(old)
+
+    def _pump(self) -> None:
+        loop = asyncio.get_running_loop()
+        while self.in_pool < self.depth and self._line:
+            _, t = self._line.popitem(last=False)
+            if t.result.done():  # its caller gave up while it waited
+                _settle(t)
+                continue
+            try:
+                cf = self.pool.submit(t.fn, *t.args)
+            except Exception as e:  # a pool that cannot take work: this run fails, not the line
+                t.result.set_exception(e)
+                _settle(t)
+                continue
+            t.running = cf
+            self.in_pool += 1
+            self.served += 1
+            cf.add_done_callback(functools.partial(self._finish_soon, loop, t))
+
+    def _finish_soon(self, loop: asyncio.AbstractEventLoop, t: Ticket,
+                     f: concurrent.futures.Future[Any]) -> None:
+        # on the pool's manager thread (or at once, if the future is already done)
+        loop.call_soon_threadsafe(self._finished, t, f)
+
+    def _finished(self, t: Ticket, f: concurrent.futures.Future[Any]) -> None:
+        self.in_pool -= 1
+        if not t.result.done():
+            if f.cancelled():
+                t.result.cancel()
+            elif (e := f.exception()) is not None:
+                t.result.set_exception(e)
+            else:
+                t.result.set_result(f.result())
+        _settle(t)
+        self._pump()
+
+
+def _drop(t: Ticket) -> None:
+    t.result.cancel()
+    _settle(t)
+
+
+def _settle(t: Ticket) -> None:
+    if not t.settled.done():
+        t.settled.set_result(None)
