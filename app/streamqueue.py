@@ -11,14 +11,12 @@ time (one per worker plus one, so no worker idles between runs; the pool's own q
 short, so nothing waits there unreplaceably). A socket is served at most once per turn of the
 line whatever it sends, and the run served is always its latest.
 
-Everything here runs on the event loop: no lock. The pool's futures complete on its manager
-thread; their results come back through ``call_soon_threadsafe``.
+Everything here runs on the event loop: no lock, no thread (app/procpool.py).
 """
 
 from __future__ import annotations
 
 import asyncio
-import concurrent.futures
 import functools
 from collections import OrderedDict
 from collections.abc import Hashable
@@ -29,7 +27,7 @@ __all__ = ["Pool", "StreamQueue", "Ticket"]
 
 
 class Pool(Protocol):
-    def submit(self, fn: Any, *args: Any) -> concurrent.futures.Future[Any]: ...
+    async def run(self, fn: Any, *args: Any) -> Any: ...
 
 
 @dataclass(eq=False)
@@ -42,7 +40,7 @@ class Ticket:
     args: tuple[Any, ...]
     result: asyncio.Future[Any]
     settled: asyncio.Future[None]
-    running: concurrent.futures.Future[Any] | None = field(default=None)
+    running: asyncio.Future[Any] | None = field(default=None)
 
 
 class StreamQueue:
@@ -82,37 +80,26 @@ class StreamQueue:
             _drop(old)
 
     def _pump(self) -> None:
-        loop = asyncio.get_running_loop()
         while self.in_pool < self.depth and self._line:
             _, t = self._line.popitem(last=False)
             if t.result.done():  # its caller gave up while it waited
                 _settle(t)
                 continue
-            try:
-                cf = self.pool.submit(t.fn, *t.args)
-            except Exception as e:  # a pool that cannot take work: this run fails, not the line
-                t.result.set_exception(e)
-                _settle(t)
-                continue
-            t.running = cf
+            task = asyncio.ensure_future(self.pool.run(t.fn, *t.args))
+            t.running = task
             self.in_pool += 1
             self.served += 1
-            cf.add_done_callback(functools.partial(self._finish_soon, loop, t))
+            task.add_done_callback(functools.partial(self._finished, t))
 
-    def _finish_soon(self, loop: asyncio.AbstractEventLoop, t: Ticket,
-                     f: concurrent.futures.Future[Any]) -> None:
-        # on the pool's manager thread (or at once, if the future is already done)
-        loop.call_soon_threadsafe(self._finished, t, f)
-
-    def _finished(self, t: Ticket, f: concurrent.futures.Future[Any]) -> None:
+    def _finished(self, t: Ticket, f: asyncio.Future[Any]) -> None:
         self.in_pool -= 1
-        if not t.result.done():
-            if f.cancelled():
-                t.result.cancel()
-            elif (e := f.exception()) is not None:
+        if f.cancelled():
+            t.result.cancel()
+        elif (e := f.exception()) is not None:
+            if not t.result.done():
                 t.result.set_exception(e)
-            else:
-                t.result.set_result(f.result())
+        elif not t.result.done():
+            t.result.set_result(f.result())
         _settle(t)
         self._pump()
 

@@ -8,22 +8,18 @@ first run of a class pays nothing. The viewer lives in the parent (viser's serve
 a stream task sends back, besides the encoded frames, the four series each tab's 3D arm plays.
 
 Workers are started with ``spawn``: forking the server would copy uvicorn's and viser's
-threads' locks in whatever state they are. A worker that dies (killed, out of memory) breaks a
-ProcessPoolExecutor for good; `SimPool` then builds a new one and the affected call fails with
-a clear error instead of every later one.
+threads' locks in whatever state they are. A worker that dies (killed, out of memory) is
+replaced; the call it held fails with BrokenProcessPool and is run once more.
 """
 
 from __future__ import annotations
 
-import asyncio
-import multiprocessing
 import os
 import threading
 import time
-from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 from pydantic import ValidationError
@@ -32,14 +28,15 @@ from flexarm_core import Scenario, ScenarioError, batch_metrics, modal_beam, sim
 
 from .cancel import budget_of, run_simulation
 from .errors import validation_payload
+from .frames import decode_chunk
 from .payloads import dumps, encode_stream, result_csv, result_payload
+from .procpool import ProcPool
 from .schemas import ScenarioModel, to_scenario
 from .settings import Settings
 from .streamqueue import StreamQueue
 
 __all__ = ["SimPool", "StreamError", "StreamRun", "parse_scenario", "stream_task"]
 
-T = TypeVar("T")
 TIMED_SAMPLES = 20_001  # runs longer than this (40 s at 2 ms) also get the time budget
 _settings: Settings | None = None  # this worker's copy of the server's limits
 
@@ -54,9 +51,9 @@ class StreamRun:
         ``started`` (JSON), the chunks (JSON text or app.frames binary), ``done`` (JSON).
     binary : bool
         Whether the chunk frames are binary websocket messages.
-    t, theta_m, theta_t, theta_t_ref : ndarray
+    t, theta_m, theta_t, theta_t_ref : ndarray or None
         Sample times [s], hub, tip and tip-reference angles [rad], for the tab's 3D arm and the
-        realtime pace.
+        realtime pace; None in a binary run (read them with `series`).
     tip_mass, length : float
         Payload [kg] and beam length [m] the 3D arm is drawn with.
     modal, shapes : ndarray or None
@@ -66,14 +63,29 @@ class StreamRun:
 
     frames: list[bytes]
     binary: bool
-    t: np.ndarray
-    theta_m: np.ndarray
-    theta_t: np.ndarray
-    theta_t_ref: np.ndarray
+    t: np.ndarray | None  # None for binary runs: `series` reads them off the frames
+    theta_m: np.ndarray | None
+    theta_t: np.ndarray | None
+    theta_t_ref: np.ndarray | None
     tip_mass: float
     length: float
     modal: np.ndarray | None = None
     shapes: np.ndarray | None = None
+
+    def series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """t, theta_m, theta_t, theta_t_ref of the run. A binary run's worker does not send
+        them twice (a quarter of what it hands back): they are views into its chunk frames."""
+        if self.t is not None and self.theta_m is not None and self.theta_t is not None \
+                and self.theta_t_ref is not None:
+            return self.t, self.theta_m, self.theta_t, self.theta_t_ref
+        chunks = [decode_chunk(f).signals for f in self.frames[1:-1]]
+        names = ("t", "theta_m", "theta_t", "theta_t_ref")
+        if len(chunks) == 1:
+            return tuple(chunks[0][k] for k in names)  # type: ignore[return-value]
+        if not chunks:
+            empty = np.zeros(0)
+            return empty, empty, empty, empty
+        return tuple(np.concatenate([c[k] for c in chunks]) for k in names)  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -114,7 +126,10 @@ def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str) -> StreamRun 
 
         modal = r.modal.copy()
         shapes = modal_beam(sc.plant).shapes(np.linspace(0.0, sc.plant.length, BEAM_POINTS))
-    return StreamRun(frames, fmt == "binary", r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
+    if fmt == "binary":  # the parent reads the four series off the frames (StreamRun.series)
+        return StreamRun(frames, True, None, None, None, None, sc.plant.tip_mass,
+                         sc.plant.length, modal, shapes)
+    return StreamRun(frames, False, r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
                      r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length, modal, shapes)
 
 
@@ -165,11 +180,6 @@ def _exit_with(parent: int) -> None:
     os._exit(0)
 
 
-def _pid(hold: float = 0.0) -> int:
-    time.sleep(hold)  # held a moment, so that one warm worker cannot answer for all
-    return os.getpid()
-
-
 def processes_for(settings: Settings) -> int:
     """Worker count: the setting, or every core this process may run on."""
     if settings.sim_processes > 0:
@@ -181,8 +191,9 @@ def processes_for(settings: Settings) -> int:
 
 
 class SimPool:
-    """The server's worker processes. `submit` never raises BrokenProcessPool twice in a row:
-    a broken pool is replaced by a fresh one."""
+    """The server's worker processes (app/procpool.py: the event loop talks to each over a
+    socket, no executor threads). A call whose worker died under it runs once more; a dead
+    worker is replaced."""
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
@@ -190,65 +201,33 @@ class SimPool:
         # one BLAS thread per worker: the workers are the parallelism (see app/cli.py); spawned
         # children read this from the environment when numpy loads
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-        self._ctx = multiprocessing.get_context("spawn")
-        self._lock = threading.Lock()
-        self._exec = self._new()
-        self.restarts = 0
+        self._pool = ProcPool(self.processes, _init, (settings,))
         # stream runs reach the pool through a fair, latest-wins line (one per worker in
         # flight, plus one so that no worker idles between runs)
         self.streams = StreamQueue(self, self.processes + 1)
 
-    def _new(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.processes, mp_context=self._ctx, initializer=_init,
-                                   initargs=(self.settings,))
+    @property
+    def restarts(self) -> int:
+        """Workers replaced after dying."""
+        return self._pool.restarts
 
     def start(self, timeout: float = 300.0) -> list[int]:
-        """Spawn every worker now and wait until each has warmed up; their pids. (A worker
-        takes tasks only once its initializer has run: ask until every one has answered.)"""
-        with self._lock:
-            ex = self._exec
-        seen: set[int] = set()
-        deadline = time.monotonic() + timeout
-        while len(seen) < self.processes:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError(f"{len(seen)} of {self.processes} workers ready after {timeout:g} s")
-            futs = [ex.submit(_pid, 0.05) for _ in range(self.processes)]
-            seen.update(f.result(left) for f in futs)
-        return sorted(seen)
+        """Spawn every worker now and wait until each has warmed up; their pids."""
+        return self._pool.start(timeout)
 
     def pids(self) -> list[int]:
-        with self._lock:
-            procs = getattr(self._exec, "_processes", None) or {}
-            return sorted(int(p) for p in procs)
-
-    def submit(self, fn: Any, *args: Any) -> Future[Any]:
-        with self._lock:
-            try:
-                return self._exec.submit(fn, *args)
-            except BrokenProcessPool:
-                self._replace()
-                return self._exec.submit(fn, *args)
-
-    def _replace(self) -> None:
-        old = self._exec
-        self._exec = self._new()
-        self.restarts += 1
-        old.shutdown(wait=False, cancel_futures=True)
-        for _ in range(self.processes):  # spawn (and warm) every worker now, not one per call
-            self._exec.submit(_pid)
+        return self._pool.pids()
 
     async def run(self, fn: Any, *args: Any) -> Any:
         """`fn(*args)` in a worker, awaited without blocking the event loop. A call whose
-        worker died under it runs once more on the replacement pool."""
+        worker died under it runs once more on another worker."""
         for attempt in (1, 2):
             try:
-                return await asyncio.wrap_future(self.submit(fn, *args))
+                return await self._pool.run(fn, *args)
             except BrokenProcessPool:
                 if attempt == 2:
                     raise RuntimeError("simulation workers keep dying; try again later") from None
         raise AssertionError("unreachable")
 
     def shutdown(self) -> None:
-        with self._lock:
-            self._exec.shutdown(wait=True, cancel_futures=True)
+        self._pool.shutdown()

@@ -148,12 +148,12 @@ class Stream:
         else:
             await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
 
-    def play(self, viewer: ArmViewer, run: StreamRun) -> None:
+    def play(self, viewer: ArmViewer, run: StreamRun,
+             series: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> None:
         """The run on this tab's 3D arm (the viewer is in this process; the worker sent the
         series). A diverged run ends in NaN (the simulator stops past 1e6 rad) and the viewer
         refuses non-finite samples: play the finite part. The 3D view is a side show: whatever
         it refuses, the run's frames and its done still go out."""
-        series = (run.t, run.theta_m, run.theta_t, run.theta_t_ref)
         finite = np.logical_and.reduce([np.isfinite(a) for a in series])
         n = len(finite) if finite.all() else int(np.argmin(finite))
         if n == 0:
@@ -194,15 +194,17 @@ class Stream:
             frames = out.frames
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
+            series = out.series()
             if self.viewer is not None:
-                self.play(self.viewer, out)
+                self.play(self.viewer, out, series)
             t0 = loop.time()
-            n = len(out.t)
+            ts = series[0]
+            n = len(ts)
             for i, frame in enumerate(frames[1:-1]):
                 if pace == "realtime":
                     # send a chunk once the wall clock has reached its last sample
                     last = min((i + 1) * chunk, n) - 1
-                    delay = t0 + float(out.t[last]) - loop.time()
+                    delay = t0 + float(ts[last]) - loop.time()
                     if delay > 0:
                         await asyncio.sleep(delay)
                 else:
