@@ -108,7 +108,15 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
             await asyncio.sleep(args.idle)
             idle["rss_mib_after_all_passes"] = rss_mib(pid)
             out["more_passes"] = again
-        server = {"before": before, "after": after, "after_idle": idle,
+        runs = out["runs"]
+        # what a run costs the server (event loop, 3D view and workers), whatever the machine's
+        # load: the figure that sizes a server. Superseded runs are in it too (their requests
+        # were parsed and queued; some were computed)
+        per_run = {"cpu_ms_per_completed_run": (round(1000.0 * srv_cpu / runs["completed"], 3)
+                                                if runs["completed"] else None),
+                   "cpu_ms_per_sent_run": (round(1000.0 * srv_cpu / runs["sent"], 3)
+                                           if runs["sent"] else None)}
+        server = {**per_run, "before": before, "after": after, "after_idle": idle,
                   "rss_mib_during": {"max": max(timeline, default=None),
                                      "warm": timeline[len(timeline) // 3] if timeline else None,
                                      "every_5s": timeline[::5]},

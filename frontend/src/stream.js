@@ -20,6 +20,20 @@ export function streamUrl(loc, tabId) {
   return `${proto}//${loc.host}/api/v1/stream?tab=${encodeURIComponent(tabId)}`;
 }
 
+/** Samples per chunk frame the page asks for at fast pace: a default run (1,501 samples) in one
+ * frame, so the server sends three frames per run instead of eighteen (the server's limit is
+ * 16384; realtime pace keeps the server's small chunks, which fill the plots as time passes). */
+export const FAST_CHUNK = 4096;
+
+/** A run message as the page sends it: the stream's chunk format, and at fast pace one chunk. */
+export function runMessage(msg, format) {
+  if (!msg) return msg;
+  const out = { ...msg };
+  if (out.format === undefined && format) out.format = format;
+  if (out.chunk === undefined && out.pace !== 'realtime') out.chunk = FAST_CHUNK;
+  return out;
+}
+
 export class Stream {
   /**
    * @param {string} url
@@ -82,7 +96,7 @@ export class Stream {
 
   /** Ask for a run (latest wins: a run asked while offline replaces the pending one). */
   run(msg) {
-    if (msg && msg.format === undefined && this.format) msg = { ...msg, format: this.format };
+    msg = runMessage(msg, this.format);
     this.lastRun = msg;
     if (this.open) this.ws.send(JSON.stringify(msg));
     else this.pendingRun = msg;

@@ -1,5 +1,5 @@
 import { describe, it, expect } from 'vitest';
-import { isCurrentFrame, getTabId, streamUrl, newTabId } from '../src/stream.js';
+import { isCurrentFrame, getTabId, streamUrl, newTabId, runMessage, FAST_CHUNK } from '../src/stream.js';
 
 function memStorage() {
   const m = new Map();
@@ -40,5 +40,18 @@ describe('tab id', () => {
   it('builds the websocket URL from the page location', () => {
     expect(streamUrl({ protocol: 'http:', host: '127.0.0.1:8000' }, 'ab12')).toBe('ws://127.0.0.1:8000/api/v1/stream?tab=ab12');
     expect(streamUrl({ protocol: 'https:', host: 'lab.example' }, 'x_y')).toBe('wss://lab.example/api/v1/stream?tab=x_y');
+  });
+});
+
+describe('run message', () => {
+  it('asks binary chunks, one frame per run at fast pace, the server default at realtime', () => {
+    const fast = runMessage({ type: 'run', id: 'a', pace: 'fast' }, 'binary');
+    expect(fast).toEqual({ type: 'run', id: 'a', pace: 'fast', format: 'binary', chunk: FAST_CHUNK });
+    expect(FAST_CHUNK).toBeGreaterThanOrEqual(1501);
+    expect(FAST_CHUNK).toBeLessThanOrEqual(16384);
+    const rt = runMessage({ type: 'run', id: 'b', pace: 'realtime' }, 'binary');
+    expect(rt.chunk).toBeUndefined();
+    expect(runMessage({ type: 'run', id: 'c', format: 'json', chunk: 100 }, 'binary'))
+      .toEqual({ type: 'run', id: 'c', format: 'json', chunk: 100 });
   });
 });

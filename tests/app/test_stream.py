@@ -294,3 +294,47 @@ def test_a_killed_worker_is_replaced_and_streams_go_on(server):
     while len(procs.pids()) < procs.processes and time.monotonic() < deadline:
         time.sleep(0.05)
     assert len(procs.pids()) == procs.processes
+
+
+def test_a_run_may_ask_for_its_chunk_size(server):
+    """"chunk": samples per chunk frame. A whole default run in one binary frame equals
+    /simulate; 500-sample JSON chunks start at 0, 500, 1000, 1500; a bad size is an error frame
+    naming "chunk" and the socket lives on."""
+    from app.frames import decode_chunk
+
+    scenario = {"plant": {"tip_mass": 0.0441}, "controller": {"outer_pole": 9.73}}
+
+    async def go():
+        async with websockets.connect(f"{server.ws_url}/api/v1/stream?tab=chunk1") as ws:
+            await ws.send(json.dumps({"type": "run", "id": "one", "scenario": scenario,
+                                      "format": "binary", "chunk": 4096}))
+            raw = []
+            async with asyncio.timeout(30):
+                while True:
+                    m = await ws.recv()
+                    raw.append(m)
+                    if isinstance(m, str) and json.loads(m)["type"] in ("done", "error"):
+                        break
+            await ws.send(json.dumps({"type": "run", "id": "j", "scenario": scenario, "chunk": 500}))
+            jframes = await collect(ws, "j")
+            bad = []
+            for value in (5, 16385, "100", True, 12.5):
+                await ws.send(json.dumps({"type": "run", "id": f"bad{value}", "chunk": value}))
+                bad.append(json.loads(await ws.recv()))
+            await ws.send(json.dumps({"type": "ping", "id": "alive"}))
+            return raw, jframes, bad, json.loads(await ws.recv())
+
+    raw, jframes, bad, pong = run(go())
+    assert [type(m) for m in raw] == [str, bytes, str]  # started, ONE chunk frame, done
+    chunk = decode_chunk(raw[1])
+    assert chunk.offset == 0 and len(chunk.signals["t"]) == 1501
+    ref = httpx.post(f"{server.url}/api/v1/simulate", json=scenario, timeout=30).json()
+    for name in SIGNALS:
+        np.testing.assert_array_equal(chunk.signals[name], np.array(ref[name], dtype=float))
+    offsets = [f["offset"] for f in jframes if f["type"] == "chunk"]
+    assert offsets == [0, 500, 1000, 1500]
+    streamed, _ = assemble(jframes, "j")
+    np.testing.assert_array_equal(streamed["theta_t"], np.array(ref["theta_t"], dtype=float))
+    assert all(b["type"] == "error" and b["field"] == "chunk" and "[10, 16384]" in b["detail"]
+               for b in bad), bad
+    assert pong == {"type": "pong", "id": "alive"}

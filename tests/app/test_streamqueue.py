@@ -1,0 +1,137 @@
+"""The fair latest-wins line of stream runs (app/streamqueue.py) and the worker processes
+behind it (app/procpool.py): order of service, replacement in place, the pool's depth, a
+worker's death seen while it is idle. Real processes, no timing thresholds."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+from typing import Any
+
+import pytest
+
+from app.procpool import ProcPool
+from app.streamqueue import StreamQueue
+
+
+def _no_init() -> None:
+    pass
+
+
+def _pid_and(x: Any) -> tuple[int, Any]:
+    return os.getpid(), x
+
+
+class Gate:
+    """A pool whose calls finish only when the test says so (the order of service is then
+    exactly observable); it records what was started."""
+
+    def __init__(self) -> None:
+        self.started: list[Any] = []
+        self.release: dict[Any, asyncio.Event] = {}
+
+    async def run(self, fn: Any, *args: Any) -> Any:
+        self.started.append(args[0])
+        ev = self.release.setdefault(args[0], asyncio.Event())
+        await ev.wait()
+        return fn(*args)
+
+    def finish(self, key: Any) -> None:
+        self.release.setdefault(key, asyncio.Event()).set()
+
+
+def _ident(x: Any) -> Any:
+    return x
+
+
+def test_a_newer_run_replaces_the_waiting_one_in_its_place_and_sockets_take_turns() -> None:
+    async def go() -> tuple[list[Any], list[bool], int, int]:
+        pool = Gate()
+        q = StreamQueue(pool, depth=1)
+        busy = q.submit("A", _ident, "a0")  # runs at once: depth 1
+        a1 = q.submit("A", _ident, "a1")
+        b1 = q.submit("B", _ident, "b1")
+        c1 = q.submit("C", _ident, "c1")
+        a2 = q.submit("A", _ident, "a2")  # replaces a1, keeps A's turn (before B and C)
+        await asyncio.sleep(0)
+        for key in ("a0", "a2", "b1", "c1"):
+            pool.finish(key)
+            await asyncio.sleep(0)
+            await asyncio.sleep(0)
+        got = [await t.result for t in (busy, a2, b1, c1)]
+        assert got == ["a0", "a2", "b1", "c1"]
+        return pool.started, [a1.result.cancelled(), a1.settled.done()], q.replaced, q.served
+
+    started, a1_state, replaced, served = asyncio.run(go())
+    assert started == ["a0", "a2", "b1", "c1"]  # a1 never ran; A kept the place it had
+    assert a1_state == [True, True]
+    assert replaced == 1 and served == 4
+
+
+def test_the_line_keeps_at_most_depth_runs_in_the_pool() -> None:
+    async def go() -> list[int]:
+        pool = Gate()
+        q = StreamQueue(pool, depth=3)
+        tickets = [q.submit(k, _ident, k) for k in range(8)]
+        await asyncio.sleep(0)
+        seen = [len(pool.started)]
+        for k in range(8):
+            pool.finish(k)
+            await tickets[k].result
+            seen.append(q.in_pool)
+        return seen
+
+    seen = asyncio.run(go())
+    assert seen[0] == 3
+    assert max(seen[1:]) <= 3 and seen[-1] == 0
+
+
+def test_a_caller_that_gives_up_leaves_no_run_behind() -> None:
+    async def go() -> tuple[list[Any], int]:
+        pool = Gate()
+        q = StreamQueue(pool, depth=1)
+        q.submit("A", _ident, "a0")
+        waiting = q.submit("B", _ident, "b0")
+        task = asyncio.ensure_future(waiting.result)
+        await asyncio.sleep(0)
+        task.cancel()  # a socket that closed while its run waited
+        q.withdraw("B")
+        pool.finish("a0")
+        for _ in range(3):
+            await asyncio.sleep(0)
+        return pool.started, q.waiting
+
+    started, waiting = asyncio.run(go())
+    assert started == ["a0"] and waiting == 0
+
+
+@pytest.mark.timeout(300)
+def test_worker_processes_answer_and_a_dead_idle_worker_is_replaced() -> None:
+    pool = ProcPool(2, _no_init, ())
+    pids = pool.start(timeout=240)
+    try:
+        assert len(pids) == 2 and os.getpid() not in pids
+
+        async def go() -> tuple[list[tuple[int, Any]], list[int], Any]:
+            outs = await asyncio.gather(*(pool.run(_pid_and, i) for i in range(6)))
+            victim = pids[0]
+            os.kill(victim, signal.SIGKILL)  # idle: its socket reads EOF, it is replaced
+            for _ in range(2400):
+                if victim not in pool.pids() and len(pool.pids()) == 2:
+                    break
+                await asyncio.sleep(0.1)
+            after = [await pool.run(_pid_and, "x") for _ in range(4)]
+            with pytest.raises(ZeroDivisionError):  # a call's own error comes back as itself
+                await pool.run(divmod, 1, 0)
+            return list(outs), pool.pids(), after
+
+        outs, now, after = asyncio.run(go())
+        assert [x for _, x in outs] == list(range(6))  # answers in the callers' order
+        assert {p for p, _ in outs} <= set(pids)
+        assert pids[0] not in now and len(now) == 2 and pool.restarts == 1
+        assert all(p in now for p, _ in after)
+    finally:
+        procs = [w.proc for w in pool._all]
+        pool.shutdown()
+    assert procs and all(not p.is_alive() for p in procs)  # stopped by closing their sockets
