@@ -42,21 +42,20 @@ class GPIDesign:
         Motor gain k / (n J) [rad / (V s^2)].
     B : float
         Motor pole nu / J [1/s].
-    gamma : tuple of float
-        (gamma_2 [1/s], gamma_1 [-], gamma_0 [1/s]) of the outer loop, poles at -a (x3).
-    alpha : tuple of float
-        (alpha_3 [1/s], alpha_2 [V/rad], alpha_1 [V/(rad s)], alpha_0 [V/(rad s^2)]) of the
-        inner loop, poles at -p (x4).
     sample_time : float
         Ts [s].
     method : str
         Discretisation, one of DISCRETIZATIONS (``control.c2d``'s meaning).
     vector : ndarray
         The compiled loop's design vector (slots ``kernel.D_*``), from which the gains and
-        coefficients above come: the simulator runs exactly these numbers.
+        coefficients come: the simulator runs exactly these numbers.
 
     Notes
     -----
+    ``gamma`` = (gamma_2 [1/s], gamma_1 [-], gamma_0 [1/s]) of the outer loop (poles at -a,
+    x3) and ``alpha`` = (alpha_3 [1/s], alpha_2 [V/rad], alpha_1 [V/(rad s)], alpha_0
+    [V/(rad s^2)]) of the inner loop (poles at -p, x4) are read from ``vector``.
+
     The python-control objects are properties built on first use (analysis only):
     ``outer``, ``inner`` (continuous controllers), ``theta_m_ff`` = s^2/w2 + 1,
     ``uc_ff`` = (s^2 + B s)/A (improper feedforwards), ``outer_d``, ``inner_d`` (the
@@ -69,11 +68,22 @@ class GPIDesign:
     w2: float
     A: float
     B: float
-    gamma: tuple[float, float, float]
-    alpha: tuple[float, float, float, float]
     sample_time: float
     method: str
     vector: np.ndarray = field(repr=False)  # the kernel's design vector (D_* slots)
+
+    @cached_property
+    def gamma(self) -> tuple[float, float, float]:
+        """(gamma_2, gamma_1, gamma_0) of the outer loop."""
+        d = self.vector
+        return float(d[K.D_GAMMA2]), float(d[K.D_GAMMA1]), float(d[K.D_GAMMA0])
+
+    @cached_property
+    def alpha(self) -> tuple[float, float, float, float]:
+        """(alpha_3, alpha_2, alpha_1, alpha_0) of the inner loop."""
+        d = self.vector
+        return (float(d[K.D_ALPHA3]), float(d[K.D_ALPHA2]), float(d[K.D_ALPHA1]),
+                float(d[K.D_ALPHA0]))
 
     @property
     def omega0(self) -> float:
@@ -148,6 +158,10 @@ def inner_gains(p: float, A: float, B: float) -> tuple[float, float, float, floa
     return alpha3, (6.0 * p**2 - alpha3 * B) / A, 4.0 * p**3 / A, p**4 / A
 
 
+_DEFAULT_PLANT = PlantParams()
+_DEFAULT_CONTROLLER = ControllerParams()
+
+
 def design_gpi(
     plant: PlantParams | None = None,
     controller: ControllerParams | None = None,
@@ -158,20 +172,38 @@ def design_gpi(
     The motor and beam stiffness come from `plant` (the controller knows them); the tip mass
     from ``controller.design_tip_mass`` (it does not know the true one).
     """
-    plant = plant or PlantParams()
-    controller = controller or ControllerParams()
+    pl = plant or _DEFAULT_PLANT
+    co = controller or _DEFAULT_CONTROLLER
     # keyed on the numbers the design depends on: a sweep of the true tip mass reuses one design
-    return _design(controller.outer_pole, controller.inner_pole, controller.design_w2(plant),
-                   plant.A, plant.B, float(sample_time), controller.discretization)
+    return _design(co.outer_pole, co.inner_pole, co.design_w2(pl), pl.A, pl.B,
+                   float(sample_time), co.discretization)
+
+
+def _compiled_entry(dispatcher: Any) -> Any:
+    """The compiled function behind a numba dispatcher with one signature, called without the
+    dispatcher's per-call type resolution (~0.6 us of a ~3 us design); the dispatcher itself
+    when it has no single compiled signature yet."""
+    sigs = dispatcher.signatures
+    return dispatcher.overloads[sigs[0]].entry_point if len(sigs) == 1 else dispatcher
+
+
+_N_DESIGN = int(K.N_DESIGN)
+_design_into: Any = None
 
 
 @lru_cache(maxsize=4096)
 def _design(a: float, p: float, w2: float, A: float, B: float, Ts: float, method: str) -> GPIDesign:
     # the kernel's closed form (one compiled call), so analysis and simulation share numbers
-    d = np.empty(K.N_DESIGN)
-    K.design_into(a, p, w2, A, B, Ts, METHOD_CODES[method], d)
-    v = d.tolist()
-    return GPIDesign(a=a, p=p, w2=w2, A=A, B=B,
-                     gamma=(v[K.D_GAMMA2], v[K.D_GAMMA1], v[K.D_GAMMA0]),
-                     alpha=(v[K.D_ALPHA3], v[K.D_ALPHA2], v[K.D_ALPHA1], v[K.D_ALPHA0]),
-                     sample_time=Ts, method=method, vector=d)
+    global _design_into
+    d = np.empty(_N_DESIGN)
+    if _design_into is None:
+        K.design_into(a, p, w2, A, B, Ts, METHOD_CODES[method], d)  # compiles / loads the cache
+        _design_into = _compiled_entry(K.design_into)
+    else:
+        _design_into(float(a), float(p), float(w2), float(A), float(B), float(Ts),
+                     METHOD_CODES[method], d)
+    # a frozen dataclass's __init__ sets each field through object.__setattr__ (~2 us here,
+    # where sweeps of designs spend their time); the instance is the same
+    g = object.__new__(GPIDesign)
+    g.__dict__.update(a=a, p=p, w2=w2, A=A, B=B, sample_time=Ts, method=method, vector=d)
+    return g

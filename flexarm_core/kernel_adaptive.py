@@ -234,4 +234,4 @@ def adapt_metrics(P, E, met):
         met[M_IDENTIFIED_AT] = E[E_T_ID]
 
 
-__all__ = ["N_EST", "adapt_init", "adapt_metrics", "adapt_step"]
+__all__ = ["E_OFF", "E_STATUS", "N_EST", "adapt_init", "adapt_metrics", "adapt_step"]

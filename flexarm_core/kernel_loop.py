@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
-from .kernel_adaptive import N_EST, adapt_init, adapt_metrics, adapt_step
+from .kernel_adaptive import E_OFF, E_STATUS, N_EST, adapt_init, adapt_metrics, adapt_step
 from .kernel_control import design_from_params, gpi_output, gpi_update
 from .kernel_metrics import compute_metrics
 from .kernel_modal import fast_sample, loop_matrices_modal, step_sample, tip_coefficient, unpack
@@ -137,6 +137,7 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     sampled_loop_matrix(P, d, F, MP)
     E = np.empty(N_EST)  # the adaptive estimator (SPEC 9); inert unless enabled
     adapt_init(P, mv, E)
+    adaptive = E[E_STATUS] != E_OFF
     if cancel[T_CANCEL] != 0:
         _stop(out, 0, h)
         met[M_ABORT] = ABORT_CANCELLED
@@ -159,7 +160,9 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     Eh = np.empty((5, 5))
     _expm_aug(M, bvec, h, Eh)
     x = np.zeros(4)
-    mode = 0
+    # without Coulomb friction the hub never sticks: start "moving" so the first samples at rest
+    # take the fast path rather than the stuck-hub event search (same numbers, 0 = 0)
+    mode = 0 if Gc > 0.0 else 1
     xc = np.zeros(4)
     r = np.empty(5)
     xe = np.empty(4)
@@ -168,10 +171,11 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     W = math.sqrt(W2)
     cwh = math.cos(W * h)  # the stuck hub's tip rotation over one whole sample
     swh = math.sin(W * h)
-    mf = mv[:, 0]
-    mt = mv[:, 1]
-    ms = mv[:, 2]
-    md = mv[:, 3]
+    # contiguous copies: strided column views make the per-sample reference far slower
+    mf = np.ascontiguousarray(mv[:, 0])
+    mt = np.ascontiguousarray(mv[:, 1])
+    ms = np.ascontiguousarray(mv[:, 2])
+    md = np.ascontiguousarray(mv[:, 3])
     n_ok = N
     # the modal plant (SPEC 8): X = [theta, q.., theta', q'..]
     modal = MP.size > 0
@@ -184,8 +188,14 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     no_loads = dist.shape[0] == 0
     B1 = np.empty(nx)
     B2 = np.empty(nx)
+    next_look = every  # the next sample that looks at the token (no integer division per sample)
     for k in range(N):
-        if k % every == 0 and k > 0 and cancel[T_CANCEL] != 0:
+        if k == next_look:
+            next_look += every
+            stop = cancel[T_CANCEL] != 0
+        else:
+            stop = False
+        if stop:
             _stop(out, k, h)
             met[M_ABORT] = ABORT_CANCELLED
             met[M_ABORT_T] = k * h
@@ -206,7 +216,10 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
         # sensors: in floating point (an integer rounding would overflow for a tiny resolution)
         thm_meas = x[0] if res <= 0.0 else np.floor(x[0] / res + 0.5) * res
         gam_meas = gam + noise[k] if has_noise else gam
-        out[S_OMEGA0_HAT, k] = adapt_step(P, E, d, xc, r, t, thm_meas, gam_meas)
+        # called only when on: a call with five array arguments costs ~60 ns a sample, more
+        # than the rest of the controller
+        out[S_OMEGA0_HAT, k] = adapt_step(P, E, d, xc, r, t, thm_meas, gam_meas) \
+            if adaptive else math.nan
         u_raw, thm_ref, thmr, e_o, yo, e_i, v = gpi_output(P, d, xc, r, thm_meas, gam_meas)
         if open_loop:
             u_raw = u_open[k]

@@ -320,20 +320,30 @@ def _abort_text(code: float, t: float) -> str | None:
     return f"work budget exceeded at t = {t:.6g} s ({kind})"
 
 
-def metrics_dict(met: np.ndarray, srad: float) -> dict[str, Any]:
-    """The kernel's result vector as the public metrics dict."""
-    out: dict[str, Any] = {
-        name: (None if not np.isfinite(met[i]) else float(met[i])) for i, name in enumerate(METRICS)
-    }
-    out["model_valid"] = None if out["model_valid"] is None else bool(out["model_valid"])
-    out["stable"] = bool(srad < 1.0)
-    out["spectral_radius"] = float(srad) if np.isfinite(srad) else None
-    out["diverged"] = bool(met[K.M_DIVERGED])
-    out["aborted"] = _abort_text(met[K.M_ABORT], float(met[K.M_ABORT_T]))
+def metrics_dict(met: np.ndarray | list[float], srad: float) -> dict[str, Any]:
+    """The kernel's result vector (an array row, or that row's ``tolist()``) as the public
+    metrics dict."""
+    # plain floats: numpy scalars cost ~0.5 us per isfinite, and a sweep builds 20 per run
+    v = met.tolist() if isinstance(met, np.ndarray) else met
+    out: dict[str, Any] = {name: (x if math.isfinite(x) else None)
+                           for name, x in zip(METRICS, v, strict=False)}
+    if out["model_valid"] is not None:
+        out["model_valid"] = bool(out["model_valid"])
+    srad = float(srad)
+    out["stable"] = srad < 1.0
+    out["spectral_radius"] = srad if math.isfinite(srad) else None
+    out["diverged"] = bool(v[K.M_DIVERGED])
+    abort = v[K.M_ABORT]
+    out["aborted"] = None if abort == K.ABORT_NONE else _abort_text(abort, v[K.M_ABORT_T])
     if out["aborted"] is not None and out["model_valid"] is False \
             and (out["max_deflection"] or 0.0) <= K.MODEL_DEFLECTION_LIMIT:
         out["model_valid"] = None  # stopped early inside the range: unknown, not invalid
     return out
+
+
+def metrics_dicts(MET: np.ndarray, SRAD: np.ndarray) -> list[dict[str, Any]]:
+    """`metrics_dict` of every row (one conversion of the whole arrays to floats)."""
+    return [metrics_dict(row, sr) for row, sr in zip(MET.tolist(), SRAD.tolist(), strict=True)]
 
 
 def _token(cancel: CancelToken | None) -> np.ndarray:
@@ -472,4 +482,4 @@ def batch_metrics(
     if not scs:
         return []
     _, MET, SRAD, _ = _run_many(scs, False, budget, cancel)
-    return [metrics_dict(MET[i], SRAD[i]) for i in range(len(scs))]
+    return metrics_dicts(MET, SRAD)

@@ -70,3 +70,21 @@ def test_no_move_holds_still_and_too_many_moves_are_rejected():
     assert np.all(still.evaluate(np.linspace(0, 3, 7)) == 0.0)
     with pytest.raises(ScenarioError, match="at most"):
         Reference.from_dict({"moves": [{"start": i, "duration": 0.5} for i in range(100)]})
+
+
+def test_compiled_reference_equals_the_sigma_polynomials():
+    # the kernel's factored derivatives against plain polynomials of the _SIGMA coefficients
+    from flexarm_core.kernel import _SIGMA, reference_at
+
+    frm, to, start, dur = 0.25, -1.75, 0.3, 0.7
+    out = np.empty(5)
+    for t in np.linspace(0.0, 1.2, 241):
+        reference_at(t, np.array([frm]), np.array([to]), np.array([start]), np.array([dur]), out)
+        s = min(max((t - start) / dur, 0.0), 1.0)
+        want = [frm + (to - frm) * np.polynomial.Polynomial(_SIGMA[0])(s)]
+        inside = 0.0 < s < 1.0
+        want += [(to - frm) / dur**k * np.polynomial.Polynomial(_SIGMA[k])(s) if inside else 0.0
+                 for k in range(1, 5)]
+        for k in range(5):
+            scale = abs(to - frm) / dur**k * np.max(np.abs(_SIGMA[k]))
+            assert abs(out[k] - want[k]) <= 1e-12 * scale, (t, k, out[k], want[k])
