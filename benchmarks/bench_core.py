@@ -9,6 +9,7 @@ Usage: python benchmarks/bench_core.py [--quick]
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import resource
@@ -117,7 +118,15 @@ def design_figures(quick: bool) -> dict[str, float]:
            for i in range(2 * n)]
     c0 = time.process_time()
     designs = [design_gpi(pl, cp, 0.002) for cp in cps[:n]]
+    cpu_gc = (time.process_time() - c0) / n
+    # the same on new poles after gc.freeze(), as the server does once started (app/main.py):
+    # the cyclic collector then no longer walks numba's and numpy's start-up objects, which
+    # otherwise costs more per design than the design itself
+    gc.freeze()
+    c0 = time.process_time()
+    designs = [design_gpi(pl, cp, 0.002) for cp in cps[n:]]
     cpu = (time.process_time() - c0) / n
+    gc.unfreeze()
     c0 = time.process_time()
     for d_ in designs:
         d_.discrete_coefficients()
@@ -136,6 +145,7 @@ def design_figures(quick: bool) -> dict[str, float]:
         control.c2d(d0.inner, 0.002, "tustin")
     pc = (time.process_time() - t0) / reps
     return {"design_us_cpu": round(cpu * 1e6, 2),
+            "design_us_cpu_gc_not_frozen": round(cpu_gc * 1e6, 2),
             "design_coefficient_arrays_us_cpu": round(arrays * 1e6, 2),
             "design_in_kernel_us_cpu": round(kernel * 1e6, 4),
             "python_control_c2d_design_us_cpu": round(pc * 1e6, 1),

@@ -44,6 +44,7 @@ from .kernel_slots import (
     M_ABORT,
     M_ABORT_T,
     M_DIVERGED,
+    M_LOOP_N,
     M_N_OK,
     M_WORK,
     N_DESIGN,
@@ -110,7 +111,7 @@ def _stop(out, k, h):
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     """Simulate one run: signals into out (N_SIGNALS, n), results into met (N_RESULTS: the
-    metrics, then M_DIVERGED, M_ABORT, M_ABORT_T, M_WORK, M_N_OK), the linearised sampled
+    metrics, then M_DIVERGED, M_ABORT, M_ABORT_T, M_WORK, M_N_OK, M_LOOP_N), the linearised sampled
     closed-loop matrix into F (N_LOOP_MAX square, zero-padded).
 
     The plant: the paper's one-mode arm (4 states, below) when MP is empty, else the modal
@@ -134,7 +135,7 @@ def run_one(P, mv, u_open, cancel, out, met, F, MP, dist, XS):
     met[M_ABORT] = ABORT_NONE
     d = np.empty(N_DESIGN)
     design_from_params(P, d)
-    sampled_loop_matrix(P, d, F, MP)
+    met[M_LOOP_N] = sampled_loop_matrix(P, d, F, MP)
     E = np.empty(N_EST)  # the adaptive estimator (SPEC 9); inert unless enabled
     adapt_init(P, mv, E)
     adaptive = E[E_STATUS] != E_OFF

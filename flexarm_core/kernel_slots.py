@@ -74,12 +74,13 @@ N_METRICS = 15
 (M_MAX_ABS_ERROR, M_RMS_ERROR, M_FINAL_ERROR, M_OVERSHOOT, M_SETTLING, M_PEAK_VOLTAGE,
  M_SATURATED, M_PEAK_TORQUE, M_MAX_DEFLECTION, M_MODEL_VALID, M_SETTLE_AFTER_MOVE,
  M_RESIDUAL_VIBRATION, M_OMEGA0_ESTIMATE, M_TIP_MASS_ESTIMATE, M_IDENTIFIED_AT) = range(N_METRICS)
-N_RESULTS = N_METRICS + 5
+N_RESULTS = N_METRICS + 6
 M_DIVERGED = N_METRICS      # 1.0 when a state left DIVERGED_LIMIT or u became non-finite
 M_ABORT = N_METRICS + 1     # ABORT_* code
 M_ABORT_T = N_METRICS + 2   # [s] time of the abort (NaN if none)
 M_WORK = N_METRICS + 3      # work units spent (sum of the W_* counters)
 M_N_OK = N_METRICS + 4      # samples simulated before a stop
+M_LOOP_N = N_METRICS + 5    # size of the closed-loop matrix in F (the rest is zero padding)
 
 # --- work counters (W) and abort reasons -----------------------------------------------------
 N_WORK = 3

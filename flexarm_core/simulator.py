@@ -285,8 +285,25 @@ def pack_plant(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return modal_plant(scenario.plant, scenario.sample_time).flat, dist
 
 
-def spectral_radius(F: np.ndarray) -> np.ndarray:
-    """Largest |eigenvalue| of one square or a stack (R, n, n) of closed-loop matrices."""
+def spectral_radius(F: np.ndarray, sizes: np.ndarray | int | None = None) -> np.ndarray:
+    """Largest |eigenvalue| of one square or a stack (R, n, n) of closed-loop matrices; with
+    ``sizes`` (the kernel's M_LOOP_N per matrix) only each one's leading block, without the
+    zero padding (the padding adds only zero eigenvalues, and a 7 x 7 eig costs a fraction of
+    a 14 x 14 one: this is a sweep's largest cost outside the kernel)."""
+    if sizes is None:
+        return _spectral_radius(F)
+    if F.ndim == 2:
+        n = int(sizes)
+        return _spectral_radius(F[:n, :n])
+    sz = np.asarray(sizes).astype(np.int64)
+    out = np.empty(F.shape[0])
+    for n in np.unique(sz):
+        rows = sz == n
+        out[rows] = _spectral_radius(F[rows, :n, :n])
+    return out
+
+
+def _spectral_radius(F: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore"):
         if not np.isfinite(F).all():
             out = np.full(F.shape[:-2], np.inf)
@@ -369,7 +386,7 @@ def simulate(
     F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
     XS = _state_array(MP, sc.n_samples)
     K.run_one(P, mv, np.empty(0), _token(cancel), out, met, F, MP, dist, XS)
-    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F))),
+    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F, int(met[K.M_LOOP_N])))),
                             XS if XS.shape[0] else None)
 
 
@@ -452,7 +469,7 @@ def _run_packed(P: np.ndarray, MV: np.ndarray, NMV: np.ndarray, NS: np.ndarray, 
         DIST[i, : dist.shape[0]] = dist
     with _BATCH_LOCK:
         K.run_batch(P, MV, NMV, NS, _token(cancel), keep, OUT, MET, FM, MPS, NMP, DIST, ND)
-    return OUT, MET, spectral_radius(FM), NS
+    return OUT, MET, spectral_radius(FM, MET[:, K.M_LOOP_N]), NS
 
 
 def simulate_batch(
