@@ -4,6 +4,7 @@ simulation pool, the batch jobs, the 3D viewer and the start-up state (app/start
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 from collections.abc import AsyncIterator
 from concurrent.futures import ThreadPoolExecutor
@@ -97,6 +98,10 @@ def create_app(settings: Settings | None = None, *, with_viewer: bool = True,
         app.state.lab = lab.open_lab(settings)  # exercises, hand-ins database (migrated)
         if viewer is not None:
             viewer.start()
+        # the start-up objects (numba, numpy, python-control, the app) live for good: keep the
+        # cyclic collector from walking them on every full collection, which otherwise costs a
+        # request more than its design does (benchmarks/bench_core.py, design_us_cpu*)
+        gc.freeze()
         try:
             yield
         finally:
