@@ -285,8 +285,25 @@ def pack_plant(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return modal_plant(scenario.plant, scenario.sample_time).flat, dist
 
 
-def spectral_radius(F: np.ndarray) -> np.ndarray:
-    """Largest |eigenvalue| of one square or a stack (R, n, n) of closed-loop matrices."""
+def spectral_radius(F: np.ndarray, sizes: np.ndarray | int | None = None) -> np.ndarray:
+    """Largest |eigenvalue| of one square or a stack (R, n, n) of closed-loop matrices; with
+    ``sizes`` (the kernel's M_LOOP_N per matrix) only each one's leading block, without the
+    zero padding (the padding adds only zero eigenvalues, and a 7 x 7 eig costs a fraction of
+    a 14 x 14 one: this is a sweep's largest cost outside the kernel)."""
+    if sizes is None:
+        return _spectral_radius(F)
+    if F.ndim == 2:
+        n = int(sizes)
+        return _spectral_radius(F[:n, :n])
+    sz = np.asarray(sizes).astype(np.int64)
+    out = np.empty(F.shape[0])
+    for n in np.unique(sz):
+        rows = sz == n
+        out[rows] = _spectral_radius(F[rows, :n, :n])
+    return out
+
+
+def _spectral_radius(F: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore"):
         if not np.isfinite(F).all():
             out = np.full(F.shape[:-2], np.inf)
@@ -320,20 +337,30 @@ def _abort_text(code: float, t: float) -> str | None:
     return f"work budget exceeded at t = {t:.6g} s ({kind})"
 
 
-def metrics_dict(met: np.ndarray, srad: float) -> dict[str, Any]:
-    """The kernel's result vector as the public metrics dict."""
-    out: dict[str, Any] = {
-        name: (None if not np.isfinite(met[i]) else float(met[i])) for i, name in enumerate(METRICS)
-    }
-    out["model_valid"] = None if out["model_valid"] is None else bool(out["model_valid"])
-    out["stable"] = bool(srad < 1.0)
-    out["spectral_radius"] = float(srad) if np.isfinite(srad) else None
-    out["diverged"] = bool(met[K.M_DIVERGED])
-    out["aborted"] = _abort_text(met[K.M_ABORT], float(met[K.M_ABORT_T]))
+def metrics_dict(met: np.ndarray | list[float], srad: float) -> dict[str, Any]:
+    """The kernel's result vector (an array row, or that row's ``tolist()``) as the public
+    metrics dict."""
+    # plain floats: numpy scalars cost ~0.5 us per isfinite, and a sweep builds 20 per run
+    v = met.tolist() if isinstance(met, np.ndarray) else met
+    out: dict[str, Any] = {name: (x if math.isfinite(x) else None)
+                           for name, x in zip(METRICS, v, strict=False)}
+    if out["model_valid"] is not None:
+        out["model_valid"] = bool(out["model_valid"])
+    srad = float(srad)
+    out["stable"] = srad < 1.0
+    out["spectral_radius"] = srad if math.isfinite(srad) else None
+    out["diverged"] = bool(v[K.M_DIVERGED])
+    abort = v[K.M_ABORT]
+    out["aborted"] = None if abort == K.ABORT_NONE else _abort_text(abort, v[K.M_ABORT_T])
     if out["aborted"] is not None and out["model_valid"] is False \
             and (out["max_deflection"] or 0.0) <= K.MODEL_DEFLECTION_LIMIT:
         out["model_valid"] = None  # stopped early inside the range: unknown, not invalid
     return out
+
+
+def metrics_dicts(MET: np.ndarray, SRAD: np.ndarray) -> list[dict[str, Any]]:
+    """`metrics_dict` of every row (one conversion of the whole arrays to floats)."""
+    return [metrics_dict(row, sr) for row, sr in zip(MET.tolist(), SRAD.tolist(), strict=True)]
 
 
 def _token(cancel: CancelToken | None) -> np.ndarray:
@@ -359,7 +386,7 @@ def simulate(
     F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
     XS = _state_array(MP, sc.n_samples)
     K.run_one(P, mv, np.empty(0), _token(cancel), out, met, F, MP, dist, XS)
-    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F))),
+    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F, int(met[K.M_LOOP_N])))),
                             XS if XS.shape[0] else None)
 
 
@@ -442,7 +469,7 @@ def _run_packed(P: np.ndarray, MV: np.ndarray, NMV: np.ndarray, NS: np.ndarray, 
         DIST[i, : dist.shape[0]] = dist
     with _BATCH_LOCK:
         K.run_batch(P, MV, NMV, NS, _token(cancel), keep, OUT, MET, FM, MPS, NMP, DIST, ND)
-    return OUT, MET, spectral_radius(FM), NS
+    return OUT, MET, spectral_radius(FM, MET[:, K.M_LOOP_N]), NS
 
 
 def simulate_batch(
@@ -472,4 +499,4 @@ def batch_metrics(
     if not scs:
         return []
     _, MET, SRAD, _ = _run_many(scs, False, budget, cancel)
-    return [metrics_dict(MET[i], SRAD[i]) for i in range(len(scs))]
+    return metrics_dicts(MET, SRAD)
