@@ -115,7 +115,10 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
         per_run = {"cpu_ms_per_completed_run": (round(1000.0 * srv_cpu / runs["completed"], 3)
                                                 if runs["completed"] else None),
                    "cpu_ms_per_sent_run": (round(1000.0 * srv_cpu / runs["sent"], 3)
-                                           if runs["sent"] else None)}
+                                           if runs["sent"] else None),
+                   # runs computed and (partly) sent: the closest to the cost of one run
+                   "cpu_ms_per_started_run": (round(1000.0 * srv_cpu / runs["started"], 3)
+                                              if runs["started"] else None)}
         server = {**per_run, "before": before, "after": after, "after_idle": idle,
                   "rss_mib_during": {"max": max(timeline, default=None),
                                      "warm": timeline[len(timeline) // 3] if timeline else None,

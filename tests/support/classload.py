@@ -123,6 +123,7 @@ def machine_busy_seconds() -> tuple[float, float] | None:
 class StreamStats:
     tab: str
     sent: int = 0
+    started: int = 0  # runs the server computed and began to send (a started frame came)
     completed: int = 0
     errors: list[str] = field(default_factory=list)
     latencies: list[float] = field(default_factory=list)
@@ -252,6 +253,7 @@ class StreamClient:
             if seq <= self.newest_started:
                 self._err(f"started {rid} after a newer run started")
             self.newest_started = seq
+            self.st.started += 1
             self.expect[rid] = [0, int(m["n"])]
             if self.fmt == "binary":
                 self.signals[rid] = len(m.get("signals") or ())
@@ -481,7 +483,8 @@ async def run_load(base_url: str, *, clients: int = 30, seconds: float = 30.0, i
     return {
         "errors": len(errors),
         "error_samples": errors[:10],
-        "runs": {"sent": sent, "completed": completed, "superseded": sent - completed,
+        "runs": {"sent": sent, "started": sum(s.st.started for s in streams),
+                 "completed": completed, "superseded": sent - completed,
                  "completed_fraction": round(completed / sent, 4) if sent else None,
                  "per_second": round(sent / load_seconds, 1) if load_seconds else None},
         "request_to_done_ms": summary_ms(lat),
