@@ -36,7 +36,7 @@ e.g. noise only), (c) the encoder's rounding cannot move n by more than 1 %, and
 finite, positive and inside [c / (m_max L^2), c / (m_min L^2)]; then frozen. Past `max_window`
 without a declaration it gives up: the design stays and identified_at is null.
 
-The redesign (bumpless): from the declaration on, `kernel_control.design_into` redesigns the
+The redesign (bumpless): from the declaration on, `kernel_control.design_for` redesigns the
 controller every sample for 1/w moving from the assumed 1/w to 1/w_hat along a C2 smoothstep
 over `blend` seconds (outer gains, hub reference theta_m* = theta_t* + theta_t*''/w and
 feedforward together; the inner loop does not depend on w), and at every step the outer filter
@@ -50,7 +50,7 @@ import math
 from numba import njit
 
 from . import _kernel_cache  # noqa: F401  (before any @njit(cache=True))
-from .kernel_control import design_into
+from .kernel_control import design_for
 from .kernel_slots import (
     D_BO0,
     D_W2,
@@ -66,14 +66,7 @@ from .kernel_slots import (
     P_ADAPT_THRESHOLD,
     P_C,
     P_ENC_RES,
-    P_INNER_POLE,
-    P_J,
-    P_KMOT,
     P_L,
-    P_METHOD,
-    P_N,
-    P_NU,
-    P_OUTER_POLE,
     P_TS,
     X_ZO,
 )
@@ -165,8 +158,7 @@ def _redesign(P, d, xc, r, thm_meas, gam_meas, w):
     the outer filter state takes up the change of its direct feedthrough)."""
     e_o = r[0] - (thm_meas - gam_meas / P[P_C])
     yo = d[D_BO0] * e_o + xc[X_ZO]
-    design_into(P[P_OUTER_POLE], P[P_INNER_POLE], w, P[P_KMOT] / (P[P_N] * P[P_J]),
-                P[P_NU] / P[P_J], P[P_TS], int(P[P_METHOD]), d)
+    design_for(P, w, d)
     xc[X_ZO] = yo - d[D_BO0] * e_o
 
 

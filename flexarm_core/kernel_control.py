@@ -79,13 +79,18 @@ def design_into(a, p, w2, A, B, Ts, method, d):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def design_from_params(P, d):
-    """The scenario's design (slots P_*) into d: the motor constants are known to the
-    controller, the tip mass is the assumed one."""
-    w2 = P[P_C] / (P[P_DESIGN_M] * P[P_L] * P[P_L])
+def design_for(P, w2, d):
+    """The scenario's controller (poles, Ts, discretisation; the motor constants are known to
+    it) designed for an assumed omega_0^2 = w2 [rad^2/s^2], into d."""
     A = P[P_KMOT] / (P[P_N] * P[P_J])
     B = P[P_NU] / P[P_J]
     design_into(P[P_OUTER_POLE], P[P_INNER_POLE], w2, A, B, P[P_TS], int(P[P_METHOD]), d)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def design_from_params(P, d):
+    """The scenario's design (slots P_*) into d, for the assumed tip mass."""
+    design_for(P, P[P_C] / (P[P_DESIGN_M] * P[P_L] * P[P_L]), d)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
