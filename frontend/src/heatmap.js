@@ -2,6 +2,8 @@
 // p) from POST /api/v1/map, with the stability boundary drawn between stable and unstable
 // cells and the current design marked. A click picks the cell under the pointer.
 
+import { prepareCanvas } from './canvas.js';
+
 const CSS = { text: '#57606a', frame: '#d0d7de', boundary: '#cf222e', missing: '#d0d7de', marker: '#1f2328' };
 
 // viridis, 9 stops (perceptually uniform, readable in grey)
@@ -162,18 +164,9 @@ export class Heatmap {
   }
 
   draw() {
-    const c = this.canvas;
-    const dpr = window.devicePixelRatio || 1;
-    const w = c.parentElement.clientWidth || 400;
-    const h = c.clientHeight || 320;
-    c.width = Math.round(w * dpr);
-    c.height = Math.round(h * dpr);
-    c.style.width = `${w}px`;
-    const g = c.getContext('2d');
-    if (!g) return;
-    g.setTransform(dpr, 0, 0, dpr, 0, 0);
-    g.clearRect(0, 0, w, h);
-    g.font = '11px system-ui, sans-serif';
+    const surface = prepareCanvas(this.canvas, 320);
+    if (!surface) return;
+    const { g, w, h } = surface;
     const d = this.data;
     const rows = this.rows();
     if (!d || !rows) {

@@ -2,6 +2,8 @@
 // and its mirror for negative frequencies (dashed), the unit circle and the critical point −1.
 // The view is a window around −1 (the loop gain is huge at low frequency): the curve leaves it.
 
+import { prepareCanvas } from './canvas.js';
+
 const CSS = { grid: '#eaeef2', axis: '#8c959f', text: '#57606a', curve: '#1f6feb', mirror: 'rgba(31,111,235,0.35)', critical: '#cf222e', circle: '#8c959f', cross: '#e8590c' };
 
 /** The window shown: square around −1 holding the unit circle, widened to 1/lower-GM-ish. */
@@ -34,18 +36,9 @@ export class NyquistPlot {
   }
 
   draw() {
-    const c = this.canvas;
-    const dpr = window.devicePixelRatio || 1;
-    const w = c.parentElement.clientWidth || 400;
-    const h = c.clientHeight || 300;
-    c.width = Math.round(w * dpr);
-    c.height = Math.round(h * dpr);
-    c.style.width = `${w}px`;
-    const g = c.getContext('2d');
-    if (!g) return;
-    g.setTransform(dpr, 0, 0, dpr, 0, 0);
-    g.clearRect(0, 0, w, h);
-    g.font = '11px system-ui, sans-serif';
+    const surface = prepareCanvas(this.canvas, 300);
+    if (!surface) return;
+    const { g, w, h } = surface;
     const d = this.data;
     const re = d?.re ?? [], im = d?.im ?? [];
     const win = nyquistWindow(re, im);

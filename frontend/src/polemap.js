@@ -1,6 +1,8 @@
 // A small canvas pole map: design poles (×) and the true sampled loop's poles (○), in the
 // s-plane (log(z)/Ts) or the z-plane (with the unit circle).
 
+import { prepareCanvas } from './canvas.js';
+
 const CSS = { grid: '#eaeef2', axis: '#8c959f', text: '#57606a', design: '#1f6feb', dsgInner: '#2da44e', truth: '#cf222e', stable: 'rgba(45,164,78,0.06)', unstable: 'rgba(207,34,46,0.06)' };
 
 function niceStep(span, target = 6) {
@@ -67,18 +69,9 @@ export class PoleMap {
   }
 
   draw() {
-    const c = this.canvas;
-    const dpr = window.devicePixelRatio || 1;
-    const w = c.parentElement.clientWidth || 400;
-    const h = c.clientHeight || 300;
-    c.width = Math.round(w * dpr);
-    c.height = Math.round(h * dpr);
-    c.style.width = `${w}px`;
-    const g = c.getContext('2d');
-    if (!g) return;
-    g.setTransform(dpr, 0, 0, dpr, 0, 0);
-    g.clearRect(0, 0, w, h);
-    g.font = '11px system-ui, sans-serif';
+    const surface = prepareCanvas(this.canvas, 300);
+    if (!surface) return;
+    const { g, w, h } = surface;
     const d = this.data;
     const outer = d ? finitePoles(d.outer_design) : [];
     const inner = d ? finitePoles(d.inner_design) : [];
