@@ -78,8 +78,11 @@ class Settings(BaseSettings):
         description="wall time one simulation may take before it stops as aborted [s]")
     run_work_base: float = Field(
         2e4, gt=0, description="plant work (friction events, sub-steps) a run may spend at once")
+    # stick-slip at rest with noisy gauges costs ~20-30 units per sample (WorkBudget's docstring):
+    # at 10 the presets heavy_payload/unknown_payload were cut off at 5-7 s; issue 15's ~1,500
+    # per sample is still stopped within a few dozen samples
     run_work_per_sample: float = Field(
-        10.0, gt=0, description="plant work a run may spend per sample on average")
+        60.0, gt=0, description="plant work a run may spend per sample on average")
     shutdown_grace: float = Field(5.0, gt=0, le=60,
                                   description="how long open connections get to finish on SIGTERM [s]")
 
