@@ -65,8 +65,11 @@ export const CONTROL_GROUPS = [
 export const CONTROLS = CONTROL_GROUPS.flatMap((g) => g.controls);
 export const NUMERIC_PATHS = CONTROLS.map((c) => c.path);
 export const CHOICE_PATHS = ['controller.discretization', 'controller.anti_windup'];
+/** The adaptive controller's toggle and settings (SPEC 9; their controls: adaptiveview.js). */
+export const ADAPTIVE_PATHS = ['controller.adaptive.enabled', 'controller.adaptive.threshold', 'controller.adaptive.min_window',
+  'controller.adaptive.max_window', 'controller.adaptive.blend', 'controller.adaptive.min_tip_mass', 'controller.adaptive.max_tip_mass'];
 /** Every scenario path the page controls (encoded in the shareable URL). */
-export const ALL_PATHS = [...NUMERIC_PATHS, ...CHOICE_PATHS];
+export const ALL_PATHS = [...NUMERIC_PATHS, ...CHOICE_PATHS, ...ADAPTIVE_PATHS];
 export const DISCRETIZATIONS = ['tustin', 'zoh', 'foh', 'backward_diff', 'euler'];
 
 /** Number of decimals a step needs (0.0001 -> 4). */

@@ -57,6 +57,15 @@ function notify(root, text) {
   notifyTimer = setTimeout(() => (el.hidden = true), 6000);
 }
 
+/** Keep the server's reason beside the export (`[data-export-why]`) until the next try: a toast
+ * fades before a student reads why (e.g. an adaptive controller, which the export does not cover). */
+function explain(root, e) {
+  const el = root.querySelector('[data-export-why]');
+  if (!el) return;
+  el.textContent = e ? `The controller cannot be exported: ${e.message}${e.field ? ` (field ${e.field})` : ''}` : '';
+  el.hidden = !e;
+}
+
 /** Wire the button `[data-action="export-controller"]` (and its language select
  * `[name="export_lang"]`) to download the scenario `getScenario()` returns. */
 export function installExport(root, getScenario) {
@@ -71,8 +80,10 @@ export function installExport(root, getScenario) {
       const { blob, filename } = await fetchExport(sc, sel?.value ?? 'c');
       saveBlob(blob, filename);
       btn.dataset.exported = filename;
+      explain(root, null);
     } catch (e) {
       notify(root, `Export failed: ${e.message}`);
+      explain(root, e);
     } finally {
       btn.disabled = false;
     }

@@ -100,6 +100,9 @@ export const METRIC_DEFS = [
   { key: 'saturated_fraction', label: 'Saturated', unit: '%', scale: 100, lower: true },
   { key: 'peak_torque', label: 'Peak torque', unit: 'N m', lower: true },
   { key: 'spectral_radius', label: 'Spectral radius', unit: '', lower: true },
+  { key: 'omega0_estimate', label: 'ω0 estimate (adaptive)', unit: 'rad/s', neutral: true },
+  { key: 'tip_mass_estimate', label: 'Tip mass estimate (adaptive)', unit: 'kg', neutral: true },
+  { key: 'identified_at', label: 'Identified at (adaptive)', unit: 's', neutral: true },
   { key: 'stable', label: 'Linearised loop stable', unit: '', bool: true },
   { key: 'diverged', label: 'Diverged', unit: '', bool: true, invert: true },
 ];
@@ -127,6 +130,8 @@ export function metricDelta(def, cur, base) {
     if (cur == null && base == null) return { text: '=', cls: 'same' };
     return { text: `was ${fmtMetric(def, base)}`, cls: '' };
   }
+  // an estimate is neither better nor worse than the baseline's
+  if (def.neutral) return cur === base ? { text: '=', cls: 'same' } : { text: `was ${fmtMetric(def, base)}`, cls: '' };
   if (def.scale) {
     cur *= def.scale;
     base *= def.scale;

@@ -6,5 +6,6 @@ interface Window {
   __lastUpdate?: { id: string; t: number; metrics?: Record<string, unknown>; n?: number; error?: unknown };
   __tabId?: string;
   __flexarm?: Record<string, unknown>;
+  __adaptive?: { estimate?: unknown; marker?: unknown; compare?: unknown };
   __lab?: { exercise: string | null; checks: unknown[]; allPassed?: boolean; submitted?: unknown };
 }

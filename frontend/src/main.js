@@ -8,6 +8,7 @@
 //   status.js       status line, error banner, toasts
 //   viewerpanel.js  the embedded 3D view and its frame-rate cap
 //   tabid.js        this tab's id;  testhooks.js every window.__* hook the tests read
+//   adaptiveview.js adaptive GPI: toggle, estimate plot, fixed-vs-adaptive compare (adaptive.js)
 
 import 'uplot/dist/uPlot.min.css';
 import './style.css';
@@ -32,6 +33,7 @@ import { initDesigns } from './exercisedesigns.js';
 import { initReport } from './exercisereport.js';
 import { installProjector, scalePlotLines } from './projector.js';
 import './export.js'; // the "Export controller" button (wires itself to the controls' scenario)
+import { installAdaptive, onAdaptiveFrame } from './adaptiveview.js';
 
 /** Set several controls at once (the pole map's click) and run. */
 function setControlValues(values) {
@@ -59,13 +61,14 @@ async function boot() {
   ctx.presets = presetResp?.presets ?? [];
   fillPresets();
   applyFieldBounds(fieldResp?.fields);
+  installAdaptive(); // adaptive GPI: toggle + settings, estimate plot, fixed-vs-adaptive view
   restoreFromUrl();
   await initExercises(); // lab sessions: exercise panel (?exercise=id), saved designs, print, projector
   initDesigns();
   installLabActions();
 
   mountViewer($('#viewer'), ctx.tabId);
-  ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConn });
+  ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: (m) => { onFrame(m); onAdaptiveFrame(m); }, onStatus: onConn });
 
   $$('[data-view]').forEach((b) => b.addEventListener('click', () => showView(b.dataset.view)));
   installTabKeys($('[role=tablist]'));

@@ -2,7 +2,10 @@
 
 /** The paper's scenario (SPEC 1 and 5); used until the presets arrive from the API. */
 export const DEFAULT_SCENARIO = Object.freeze({
-  controller: { outer_pole: 12, inner_pole: 110, design_tip_mass: 0.03, discretization: 'tustin', anti_windup: false },
+  controller: {
+    outer_pole: 12, inner_pole: 110, design_tip_mass: 0.03, discretization: 'tustin', anti_windup: false,
+    adaptive: { enabled: false, threshold: 0.5, min_window: 0.25, max_window: 1.0, blend: 0.1, min_tip_mass: 0.005, max_tip_mass: 1.0 },
+  },
   plant: {
     tip_mass: 0.03, coulomb_friction: 0.02, stiffness: 1.585, length: 0.5, motor_inertia: 6.87e-5,
     viscous_friction: 1.041e-3, motor_constant: 0.21, gear_ratio: 50, voltage_limit: 10,

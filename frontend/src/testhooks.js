@@ -26,6 +26,11 @@ export function noteLab(update) {
   window.__lab = { ...(window.__lab ?? { exercise: null, checks: [] }), ...update };
 }
 
+/** window.__adaptive: what the adaptive view shows (estimate, marker, compare; adaptiveview.js). */
+export function noteAdaptive(update) {
+  window.__adaptive = { ...(window.__adaptive ?? {}), ...update };
+}
+
 export function noteTabId(id) {
   window.__tabId = id;
 }
