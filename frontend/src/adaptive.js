@@ -168,8 +168,15 @@ export function estimateCaption(sc, metrics, design) {
   const blend = getPath(sc, 'controller.adaptive.blend');
   return {
     kind: 'identified',
-    text: `Identified at t = ${fmtNum(at, 4)} s${into}: ω̂0 = ${fmtNum(est, 5)} rad/s against the true ${fmtNum(w0, 5)} rad/s (${Number.isFinite(err) ? `${err >= 0 ? '+' : '−'}${fmtNum(Math.abs(err), 2)} %` : 'error unknown'}), a tip mass of ${fmtNum(metrics.tip_mass_estimate, 4)} kg. The outer loop, the hub reference and the feedforward moved from the design’s ${fmtNum(wd, 4)} rad/s to it over ${fmtNum(blend, 3)} s.`,
+    text: `Identified at t = ${fmtNum(at, 4)} s${into}: ω̂0 = ${fmtNum(est, 5)} rad/s against the true ${fmtNum(w0, 5)} rad/s (${pctText(err)}), a tip mass of ${fmtNum(metrics.tip_mass_estimate, 4)} kg. The outer loop, the hub reference and the feedforward moved from the design’s ${fmtNum(wd, 4)} rad/s to it over ${fmtNum(blend, 3)} s.`,
   };
+}
+
+/** A relative error [%] as "+0.37 %", "within 0.01 %" when smaller. */
+export function pctText(err) {
+  if (!Number.isFinite(err)) return 'error unknown';
+  if (Math.abs(err) < 0.005) return 'within 0.01 %';
+  return `${err >= 0 ? '+' : '−'}${Math.abs(err).toFixed(2)} %`;
 }
 
 /** The marker's label on the plot. */

@@ -404,7 +404,10 @@ export function onAdaptiveFrame(msg) {
     est.id = msg.id;
     est.hat = new Float64Array(msg.n ?? 0).fill(NaN);
     est.filled = 0;
-    for (const path of Object.keys(rows)) if (rows[path].server) setReason(path, '');
+    for (const r of Object.values(rows)) {
+      if (r.server) setReason(r.row.dataset.ctl, '');
+      else if (r.why.textContent) r.row.classList.add('invalid'); // runcontrol clears every .ctl.invalid
+    }
     renderEstimate();
   } else if (msg.type === 'chunk' && msg.id === est.id) {
     const a = msg.omega0_hat;

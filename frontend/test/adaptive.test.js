@@ -13,6 +13,7 @@ import {
   isAdaptive,
   markerLabel,
   pairRuns,
+  pctText,
   serverReason,
   withAdaptive,
 } from '../src/adaptive.js';
@@ -146,6 +147,8 @@ describe('the estimate', () => {
     expect(c.text).toContain('ω̂0 = 8.424 rad/s against the true 8.3931 rad/s (+0.37 %)');
     expect(c.text).toContain('a tip mass of 0.08934 kg');
     expect(markerLabel(0.756)).toBe('identified at 0.756 s');
+    expect(pctText(-8e-4)).toBe('within 0.01 %');
+    expect(pctText(-1.234)).toBe('−1.23 %');
     expect(markerLabel(null)).toBe('');
   });
 
