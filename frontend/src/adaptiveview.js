@@ -408,6 +408,7 @@ export function onAdaptiveFrame(msg) {
       if (r.server) setReason(r.row.dataset.ctl, '');
       else if (r.why.textContent) r.row.classList.add('invalid'); // runcontrol clears every .ctl.invalid
     }
+    if (cmp.open) els.cmpStatus.textContent = 'a new run: updating both…';
     renderEstimate();
   } else if (msg.type === 'chunk' && msg.id === est.id) {
     const a = msg.omega0_hat;
