@@ -268,3 +268,25 @@ def test_axe_on_the_adaptive_views(new_page: Any) -> None:
     bad = axe_serious(p)
     assert bad == [], bad
     assert p.errors == []
+
+
+def test_compare_view_fits_a_phone(browser: Any, server_url: str) -> None:
+    ctx = browser.new_context(viewport={"width": 390, "height": 844})
+    ctx.set_default_timeout(WAIT_MS)
+    ctx.route("**/viser/**", lambda route: route.fulfill(
+        status=200, content_type="text/html", body="<!doctype html><title>3D view stub</title>"))
+    try:
+        p = Page(ctx.new_page(), server_url)
+        p.goto("/?preset=unknown_payload")
+        p.wait_run()
+        p.page.wait_for_function(COMPARE_READY, timeout=WAIT_MS)
+        geo = p.page.evaluate(
+            "() => ({sw: document.scrollingElement.scrollWidth, iw: innerWidth,"
+            " card: document.querySelector('[data-card=\"adaptive-compare\"]').getBoundingClientRect().width,"
+            " plot: document.querySelector('[data-card=\"adaptive-compare\"] canvas')"
+            ".getBoundingClientRect().width})")
+        assert geo["sw"] <= geo["iw"], geo  # no sideways scroll with the comparison open
+        assert geo["plot"] >= 200 and geo["plot"] <= geo["card"], geo
+        assert p.errors == [], p.errors
+    finally:
+        ctx.close()
