@@ -290,3 +290,17 @@ def test_compare_view_fits_a_phone(browser: Any, server_url: str) -> None:
         assert p.errors == [], p.errors
     finally:
         ctx.close()
+
+
+def test_an_exercise_locks_the_toggle_unless_it_is_free(new_page: Any) -> None:
+    p = new_page(viewer=False)
+    ex = next(e for e in httpx.get(p.base + "/api/v1/exercises", timeout=60).json()
+              if e["id"] == "heavy_payload")
+    assert "controller.adaptive.enabled" not in ex["free"]  # the lesson is the fixed design
+    p.goto("/?exercise=heavy_payload&controller.adaptive.enabled=1")
+    p.wait_run()
+    assert p.page.locator(ENABLED).is_disabled()
+    assert not p.page.locator(ENABLED).is_checked()  # a link cannot switch a locked field on
+    assert p.scenario()["controller"]["adaptive"]["enabled"] is False
+    assert p.page.locator('input[data-num="controller.adaptive.blend"]').is_disabled()
+    assert p.errors == []
