@@ -42,7 +42,7 @@ _PRESETS: list[tuple[str, str, str, dict[str, Any]]] = [
      "algebraically from the measured hub angle and torque in the first quarter second of the "
      "move, to a fraction of a percent, and retunes the outer loop and the hub reference "
      "without a jump in the voltage: the overshoot falls from about 19 % (fixed design, "
-     "adaptive off) to under 2 %. Pin this run, untick adaptive and compare.",
+     "adaptive off) to under 2 %. The dashboard opens a compare view of both runs.",
      {"plant.tip_mass": 0.09, "duration": 6.0, "controller.adaptive.enabled": True,
       "sensors.torque_noise": 0.0005}),
     ("realistic_rod", "A realistic rod: beam mass and three modes",
