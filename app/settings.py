@@ -79,7 +79,8 @@ class Settings(BaseSettings):
     run_work_base: float = Field(
         2e4, gt=0, description="plant work (friction events, sub-steps) a run may spend at once")
     # stick-slip at rest with noisy gauges costs ~20-30 units per sample (WorkBudget's docstring):
-    # at 10 the presets heavy_payload/unknown_payload were cut off at 5-7 s; issue 15's ~1,500
+    # at 10 the unknown_payload preset's adaptive run was cut off at ~5 s (its fixed twin at ~7 s
+    # when run for 60 s); issue 15's ~1,500
     # per sample is still stopped within a few dozen samples
     run_work_per_sample: float = Field(
         60.0, gt=0, description="plant work a run may spend per sample on average")
