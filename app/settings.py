@@ -80,8 +80,7 @@ class Settings(BaseSettings):
         2e4, gt=0, description="plant work (friction events, sub-steps) a run may spend at once")
     # stick-slip at rest with noisy gauges costs ~20-30 units per sample (WorkBudget's docstring):
     # at 10 the unknown_payload preset's adaptive run was cut off at ~5 s (its fixed twin at ~7 s
-    # when run for 60 s); issue 15's ~1,500
-    # per sample is still stopped within a few dozen samples
+    # when run for 60 s); issue 15's ~1,500 per sample is still stopped within a few dozen samples
     run_work_per_sample: float = Field(
         60.0, gt=0, description="plant work a run may spend per sample on average")
     shutdown_grace: float = Field(5.0, gt=0, le=60,
