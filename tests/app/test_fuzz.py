@@ -17,7 +17,7 @@ from tests.support.servers import WITH_VIEWER
 
 # small limits keep every generated run cheap; the fuzzer still explores every field. The ASGI
 # transport names its host "testserver": allow it as a lab would its server's name.
-app = create_app(Settings(max_duration=5.0, max_samples=5001, max_sweep_runs=50,
+app = create_app(Settings(max_duration=5.0, max_samples=5001, max_sweep_runs=50, max_map_samples=400_000,
                           allowed_hosts=["testserver", "localhost"]), with_viewer=WITH_VIEWER)
 schema = schemathesis.openapi.from_asgi("/openapi.json", app)
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance,

@@ -93,7 +93,8 @@ def test_a_first_start_answers_while_it_compiles(tmp_path: Path) -> None:
     cache.mkdir()
     srv = ServerProcess(env={"NUMBA_CACHE_DIR": str(cache)})
     try:
-        first = srv.wait_healthy(300, ready=lambda body: body is not None)  # the first answer
+        # the first answer (a hang-catcher: a starved machine imports numba and the app slowly)
+        first = srv.wait_healthy(600, ready=lambda body: body is not None)
         assert first["status"] == "starting", first
         assert "compiling simulation kernels" in first["detail"]
         r = httpx.post(f"{srv.url}/api/v1/simulate", json={}, timeout=30)
