@@ -14,6 +14,7 @@ replaced; the call it held fails with BrokenProcessPool and is run once more.
 
 from __future__ import annotations
 
+import gc
 import os
 import threading
 import time
@@ -172,6 +173,7 @@ def _init(settings: Settings) -> None:
     simulate(Scenario())
     batch_metrics([Scenario()])
     encode_stream(Scenario(), "warm", settings.stream_chunk, fmt="binary")
+    gc.freeze()  # as the server does (app/main.py): full collections skip the start-up objects
 
 
 def _exit_with(parent: int) -> None:
