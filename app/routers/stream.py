@@ -136,10 +136,17 @@ class Stream:
                 await self.send(dumps({"type": "replay", "id": self.last_id}))
             else:
                 await self.error(self.last_id, "replay: no run to replay on this tab yet", "type")
+        elif kind in ("seek", "view"):  # the 3D arm follows the plots' cursor
+            from ..viewer.commands import view_command  # lazy: viser loads only with the viewer
+
+            err = view_command(self.viewer, self.tab, msg)
+            if err is not None:
+                await self.error(run_id, err.detail, err.field)
         elif kind == "ping":
             await self.send(dumps({"type": "pong", "id": run_id}))
         else:
-            await self.error(run_id, f"type: must be run, cancel, replay or ping, got {kind!r}", "type")
+            await self.error(run_id, f"type: must be run, cancel, replay, seek, view or ping, got {kind!r}",
+                             "type")
 
     def play(self, viewer: ArmViewer, run: StreamRun) -> None:
         """The run on this tab's 3D arm (the viewer is in this process; the worker sent the

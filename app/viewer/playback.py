@@ -12,7 +12,7 @@ import numpy as np
 
 from .scene import BEAM_POINTS, REST_POSE, ClientScene, Pose, make_pose
 
-__all__ = ["Run", "Tab", "due", "make_run", "push", "run_pose"]
+__all__ = ["Run", "Tab", "Work", "due", "make_run", "push", "run_pose"]
 
 # run storage: long runs are thinned to at most this many samples (>= 1/120 s apart)
 _KEEP_ALL_SAMPLES = 4096
@@ -36,11 +36,11 @@ class Run:
 
 
 
-def run_pose(run: Run, i: int) -> Pose:
+def run_pose(run: Run, i: int, scale: float = 1.0) -> Pose:
     ref = None if run.theta_ref is None else float(run.theta_ref[i])
     w = None if run.deflection is None else run.deflection[i]
     return make_pose(float(run.theta_m[i]), float(run.theta_t[i]), ref, run.tip_mass, run.length,
-                     w)
+                     w, scale=scale, t=float(run.t[i]))
 
 
 @dataclass
@@ -51,6 +51,25 @@ class Tab:
     last_index: int = -1  # index of the last pose sent to this tab's clients
     clients: dict[int, ClientScene] = field(default_factory=dict)
     touched: float = field(default_factory=time.monotonic)
+    # the plots' cursor: the time asked last (one slot: latest wins, nothing queues while
+    # hovering); the playback thread shows it at its next tick and then holds it
+    seek: float | None = None
+    held: int | None = None  # the sample held after a seek (None: the final one)
+    scale: float = 1.0  # deflection exaggeration (ArmViewer.view)
+    camera: str = "perspective"
+    camera_seq: int = 0  # bumped by every camera preset asked (clients apply it once)
+    dirty: bool = False  # the drawn frame must be pushed again (scale changed)
+
+    def seek_index(self, t: float) -> int:
+        """The sample nearest to ``t`` (clamped to the run)."""
+        assert self.run is not None
+        ts = self.run.t
+        i = int(np.searchsorted(ts, t, side="left"))
+        if i <= 0:
+            return 0
+        if i >= ts.shape[0]:
+            return int(ts.shape[0] - 1)
+        return i - 1 if t - ts[i - 1] <= ts[i] - t else i
 
     def index_at(self, now: float) -> tuple[int, bool]:
         """Sample shown at ``now`` (searchsorted on t of the wall-clock elapsed time since
@@ -63,11 +82,15 @@ class Tab:
             return run.n - 1, True
         return i, False
 
+    def held_index(self) -> int:
+        assert self.run is not None
+        return self.run.n - 1 if self.held is None else self.held
+
     def pose_at(self, now: float) -> Pose:
         if self.run is None:
             return REST_POSE
-        i, _ = self.index_at(now) if self.playing else (self.run.n - 1, True)
-        return run_pose(self.run, i)
+        i, _ = self.index_at(now) if self.playing else (self.held_index(), True)
+        return run_pose(self.run, i, self.scale)
 
 
 def as_series(name: str, value: Any, n: int | None) -> np.ndarray:
@@ -153,37 +176,70 @@ def _deflection(modal: Any, shapes: Any, n: int) -> np.ndarray:
     return q.T @ ph
 
 
-def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[tuple[Run, int, list[ClientScene]]]:
+@dataclass(frozen=True)
+class Work:
+    """One tab's frame in a tick: the run's sample ``index`` drawn at ``scale`` on ``scenes``,
+    and the camera preset those scenes have not applied yet (None: none)."""
+
+    run: Run | None  # None: no run yet (the rest pose; a camera preset still applies)
+    index: int
+    scale: float
+    scenes: list[ClientScene]
+    camera: str | None = None
+    camera_seq: int = 0
+
+
+def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[Work]:
     """One tick's work (the caller holds the lock of ``tabs`` and ``active``): for every
-    animating tab whose sample changed, the run, the sample index at ``now`` and the tab's
-    clients. A tab reaching its final sample stops animating (the final frame is in this tick's
-    work and then held)."""
+    active tab whose drawn frame changed, the run, the sample to show and the tab's clients.
+    The sample is the one at ``now`` of a playing run, or the one of the latest seek (which
+    stops playback and is then held). A tab whose frame is final (the run's last sample, a seek,
+    a held frame redrawn at a new scale) stops being active."""
     work = []
     for tab in list(active):
         st = tabs.get(tab)
-        if st is None or st.run is None or not st.clients or not st.playing:
+        if st is None or not st.clients:
             active.discard(tab)
             continue
-        i, final = st.index_at(now)
-        if i != st.last_index:
-            work.append((st.run, i, list(st.clients.values())))
+        camera = None
+        scenes = list(st.clients.values())
+        if any(sc.camera_seq != st.camera_seq for sc in scenes):
+            camera = st.camera
+        if st.run is None:
+            if camera is not None:
+                work.append(Work(None, 0, st.scale, scenes, camera, st.camera_seq))
+            active.discard(tab)
+            continue
+        if st.seek is not None:
+            st.held = st.seek_index(st.seek)
+            st.seek = None
+            st.playing = False
+        if st.playing:
+            i, final = st.index_at(now)
+        else:
+            i, final = st.held_index(), True
+        if i != st.last_index or st.dirty or camera is not None:
+            work.append(Work(st.run, i, st.scale, scenes, camera, st.camera_seq))
             st.last_index = i
+            st.dirty = False
         if final:
             st.playing = False
             active.discard(tab)
     return work
 
 
-def push(work: list[tuple[Run, int, list[ClientScene]]]) -> int:
+def push(work: list[Work]) -> int:
     """Send one tick's poses (outside the lock); the number of client frames pushed."""
     pushed = 0
-    for run, i, scenes in work:
-        pose = run_pose(run, i)
-        for scene in scenes:
+    for w in work:
+        pose = REST_POSE if w.run is None else run_pose(w.run, w.index, w.scale)
+        for scene in w.scenes:
             if not scene.alive():  # disconnected under us: its callback drops it
                 continue
             try:
                 scene.apply(pose)
+                if w.camera is not None and scene.camera_seq != w.camera_seq:
+                    scene.set_camera(w.camera, w.camera_seq)
                 pushed += 1
             except Exception:  # a client torn down under us
                 pass

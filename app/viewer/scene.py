@@ -13,7 +13,8 @@ from flexarm_core import MODEL_DEFLECTION_LIMIT, beam_shape
 
 from .viser_internals import client_alive
 
-__all__ = ["REST_POSE", "ClientScene", "Pose", "build_shared_scene", "make_pose"]
+__all__ = ["CAMERA_PRESETS", "MAX_SCALE", "REST_POSE", "ClientScene", "Pose", "build_shared_scene",
+           "clock_text", "make_pose"]
 
 # scene geometry [m]
 _ARM_Z = 0.03  # beam plane above the table top
@@ -25,6 +26,15 @@ _SPLINE_SEGMENTS = 96
 _BEAM_THICKNESS = 0.012
 _REST_TIP_MASS = 0.03
 _REST_LENGTH = 0.5
+MAX_SCALE = 50.0  # the largest deflection exaggeration the view draws
+
+# camera presets: (position, look_at, up) [m]. "perspective" is the initial camera; "top" looks
+# straight down on the arm's sweep (tilted by 1e-3 so that up = +z stays defined: screen-up = +y)
+CAMERA_PRESETS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float],
+                                tuple[float, float, float]]] = {
+    "perspective": ((0.18, -0.72, 0.68), (0.1, 0.12, 0.0), (0.0, 0.0, 1.0)),
+    "top": ((0.2, 0.199, 1.35), (0.2, 0.2, 0.0), (0.0, 0.0, 1.0)),
+}
 
 
 def quat_z(angle: float) -> tuple[float, float, float, float]:
@@ -50,14 +60,26 @@ class Pose:
     ghost_visible: bool
     tip_radius: float
     length: float
+    t: float = 0.0  # time of the sample shown [s]
+    scale: float = 1.0  # deflection drawn = scale x the run's (1: true)
+
+
+def clock_text(t: float, scale: float) -> str:
+    """The 3D view's label: the time shown and, when drawn exaggerated, by how much."""
+    text = f"t = {t:.3f} s"
+    if scale != 1.0:
+        text += f" · bend ×{scale:g} (exaggerated)"
+    return text
 
 
 def make_pose(
     theta_m: float, theta_t: float, theta_ref: float | None, tip_mass: float, length: float,
-    deflection: np.ndarray | None = None,
+    deflection: np.ndarray | None = None, *, scale: float = 1.0, t: float = 0.0,
 ) -> Pose:
     """deflection: w(x) [m] at BEAM_POINTS points along the beam from the modal coordinates of
-    the truer arm (SPEC 8); None: the one-mode cubic of SPEC 6 from theta_m - theta_t."""
+    the truer arm (SPEC 8); None: the one-mode cubic of SPEC 6 from theta_m - theta_t.
+    scale: the deflection across the beam is drawn ``scale`` times the model's (after the
+    model's own clamp), so a 20 mm bend on 0.5 m can be seen; x along the beam is kept."""
     if deflection is not None:
         local = modal_local(deflection, length)
     else:
@@ -66,15 +88,18 @@ def make_pose(
         local = beam_shape(0.0, theta_t - theta_m, length, _BEAM_POINTS,
                            max_deflection=MODEL_DEFLECTION_LIMIT)
     pts = np.zeros((_BEAM_POINTS, 3), dtype=np.float32)
-    pts[:, :2] = local
+    pts[:, 0] = local[:, 0]
+    pts[:, 1] = local[:, 1] * scale
     return Pose(
         hub_wxyz=quat_z(theta_m),
         beam=pts,
-        tip=(float(local[-1, 0]), float(local[-1, 1]), 0.0),
+        tip=(float(pts[-1, 0]), float(pts[-1, 1]), 0.0),
         ref_wxyz=quat_z(theta_ref if theta_ref is not None else 0.0),
         ghost_visible=theta_ref is not None,
         tip_radius=tip_display_radius(tip_mass),
         length=length,
+        t=float(t),
+        scale=float(scale),
     )
 
 
@@ -138,6 +163,10 @@ class ClientScene:
             cast_shadow=False,
             receive_shadow=False,
         )
+        # the time shown (and the exaggeration) as text in the view itself, at the hub
+        self._clock = clock_text(pose.t, pose.scale)
+        self.clock = sc.add_label("/clock", self._clock, position=(-0.12, -0.12, 0.03))
+        self.camera_seq = 0  # the last camera preset applied (ArmViewer.view)
         self.tip_radius = pose.tip_radius
         self.length = pose.length
         self._hub_wxyz = pose.hub_wxyz
@@ -160,6 +189,9 @@ class ClientScene:
                 self.tip.position = self._tip = pose.tip
             if pose.ghost_visible and pose.ref_wxyz != self._ref_wxyz:
                 self.ghost.wxyz = self._ref_wxyz = pose.ref_wxyz
+            clock = clock_text(pose.t, pose.scale)
+            if clock != self._clock:
+                self.clock.text = self._clock = clock
             if pose.ghost_visible != self._ghost_visible:
                 self.ghost.visible = self._ghost_visible = pose.ghost_visible
             if pose.tip_radius != self.tip_radius:
@@ -172,15 +204,26 @@ class ClientScene:
                 self.ghost_tip.position = (pose.length, 0.0, 0.0)
                 self.length = pose.length
 
+    def set_camera(self, preset: str, seq: int) -> None:
+        """Move this client's camera to a preset (the user may orbit away from it after)."""
+        position, look_at, up = CAMERA_PRESETS[preset]
+        cam = self.client.camera
+        with self.client.atomic():
+            cam.up_direction = up
+            cam.position = position
+            cam.look_at = look_at  # after position: the position setter shifts look_at
+        self.camera_seq = seq
+
 
 def build_shared_scene(server: viser.ViserServer) -> None:
     """Theme, camera and the air table: what every client of ``server`` sees."""
     server.gui.configure_theme(show_share_button=False, show_logo=False, control_width="small")
     server.gui.main_panel.minimize()  # an embedded view: the panel starts as a bar
     server.scene.set_up_direction("+z")
-    server.initial_camera.position = (0.18, -0.72, 0.68)
-    server.initial_camera.look_at = (0.1, 0.12, 0.0)
-    server.initial_camera.up = (0.0, 0.0, 1.0)
+    position, look_at, up = CAMERA_PRESETS["perspective"]
+    server.initial_camera.position = position
+    server.initial_camera.look_at = look_at
+    server.initial_camera.up = up
     # the air table, shared by every client
     server.scene.add_box(
         "/table",

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
 import threading
 import time
 from collections import OrderedDict
@@ -28,7 +29,7 @@ import viser
 from ..tabs import TAB_RULE, valid_tab
 from .bridge import ViserBridge, tab_from_upstream_path
 from .playback import Tab, due, make_run, push
-from .scene import ClientScene, build_shared_scene
+from .scene import CAMERA_PRESETS, MAX_SCALE, ClientScene, build_shared_scene
 from .viser_internals import connection_path, websock_server
 
 __all__ = ["ArmViewer"]
@@ -196,6 +197,58 @@ class ArmViewer:
             self._restart(tab, st)
             return True
 
+    def seek(self, tab: str, t: float) -> bool:
+        """Show the sample of ``tab``'s run nearest to ``t`` [s] (the plots' cursor) and hold it;
+        playback stops. One slot per tab, the latest wins: however fast the cursor moves, the
+        playback thread draws at most one frame per tick. False if the tab has no run.
+        Raises ValueError naming ``t`` if it is not a finite number."""
+        if not valid_tab(tab):
+            raise ValueError(f"tab: must be {TAB_RULE}")
+        if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t):
+            raise ValueError("t: must be a finite number of seconds")
+        with self._lock:
+            st = self._tabs.get(tab)
+            if st is None or st.run is None:
+                return False
+            self._tabs.move_to_end(tab)
+            st.seek = float(t)
+            self._wake(tab, st)
+            return True
+
+    def view(self, tab: str, *, scale: float | None = None, camera: str | None = None) -> None:
+        """How ``tab``'s arm is drawn: ``scale`` the deflection exaggeration in [1, MAX_SCALE]
+        (1: true), ``camera`` a preset of CAMERA_PRESETS moved to once (the user may orbit away;
+        asking it again moves back). Kept per tab, applied to clients connecting later. Raises
+        ValueError naming the field."""
+        if not valid_tab(tab):
+            raise ValueError(f"tab: must be {TAB_RULE}")
+        if scale is not None and (isinstance(scale, bool) or not isinstance(scale, int | float)
+                                  or not math.isfinite(scale) or not 1.0 <= scale <= MAX_SCALE):
+            raise ValueError(f"scale: must be a number in [1, {MAX_SCALE:g}]")
+        if camera is not None and camera not in CAMERA_PRESETS:
+            raise ValueError(f"camera: must be one of {', '.join(sorted(CAMERA_PRESETS))}")
+        with self._lock:
+            st = self._tab(tab)
+            if scale is not None and float(scale) != st.scale:
+                st.scale = float(scale)
+                st.dirty = True
+            if camera is not None:
+                st.camera = camera
+                st.camera_seq += 1
+            self._wake(tab, st)
+
+    def shown(self, tab: str) -> dict[str, Any] | None:
+        """What ``tab``'s arm shows now: time [s] and index of the sample, scale, camera, and
+        whether it is playing (None without a run)."""
+        with self._lock:
+            st = self._tabs.get(tab)
+            if st is None or st.run is None:
+                return None
+            now = time.monotonic()
+            i = st.index_at(now)[0] if st.playing else st.held_index()
+            return {"t": float(st.run.t[i]), "index": i, "scale": st.scale, "camera": st.camera,
+                    "playing": st.playing}
+
     def stats(self) -> dict[str, Any]:
         """Counters: connected clients (linked to a tab), tabs kept, tabs playing (a run not yet
         at its final frame), tabs animating (playing with a client: the per-frame work), bridges
@@ -254,7 +307,13 @@ class ArmViewer:
     def _restart(self, tab: str, st: Tab) -> None:
         st.started = time.monotonic()
         st.playing = True
+        st.seek = None
+        st.held = None
         st.last_index = -1
+        self._wake(tab, st)
+
+    def _wake(self, tab: str, st: Tab) -> None:
+        """Make ``tab`` active (its next frame drawn at the next tick) if it has a client."""
         if st.clients:
             self._active.add(tab)
             self._cond.notify()
@@ -287,10 +346,12 @@ class ArmViewer:
             now = time.monotonic()
             if st.playing and st.run is not None and st.index_at(now)[1]:
                 st.playing = False  # finished while nobody watched: hold the final frame
+            if st.seek is not None and st.run is not None:  # a cursor moved while nobody watched
+                st.held, st.seek, st.playing = st.seek_index(st.seek), None, False
             pose = st.pose_at(now)
             scene = ClientScene(client, pose)
             st.clients[client.client_id] = scene
-            if st.playing:
+            if st.playing or st.camera_seq != scene.camera_seq:
                 self._active.add(tab)
                 self._cond.notify()
 

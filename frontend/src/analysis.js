@@ -11,6 +11,7 @@ import { loadMetricInfo } from './metrichelp.js';
 import { fmtNum, fmtPole, gmDb, METRIC_DEFS } from './format.js';
 import { COLORS } from './plotdata.js';
 import { linspace, submitSweep, sweepColumns, sweepStateText } from './sweep.js';
+import { installSweepExtras, keptSeries, markSweep, renderSweep } from './sweepview.js';
 
 const LOOPS = [
   { key: 'actuator', label: 'Real loop (actuator)', stroke: '#24292f' },
@@ -120,12 +121,14 @@ export class AnalysisView {
           { label: 'metric', stroke: '#8c959f', width: 1, points: { show: false }, value: (u, v) => (v == null ? '—' : fmtNum(v, 4)) },
           { label: 'stable', stroke: COLORS.inner, fill: COLORS.inner, width: 0, paths: () => null, points: { show: true, size: 8, fill: COLORS.inner, stroke: COLORS.inner }, value: (u, v) => (v == null ? '—' : fmtNum(v, 4)) },
           { label: 'unstable', stroke: COLORS.limit, fill: COLORS.limit, width: 0, paths: () => null, points: { show: true, size: 9, fill: '#fff', stroke: COLORS.limit }, value: (u, v) => (v == null ? '—' : fmtNum(v, 4)) },
+          ...keptSeries(),
         ],
         hooks: { draw: [(u) => this._drawDesignMass(u)] },
       },
-      [[], [], [], []],
+      [[], [], [], [], []],
       r.querySelector('#sweep-plot'),
     );
+    installSweepExtras(this);
     const hint = document.createElement('p');
     hint.className = 'plot-hint';
     hint.dataset.sweepHint = '';
@@ -498,10 +501,11 @@ export class AnalysisView {
   }
 
   _renderSweep() {
-    if (!this.sweep) return;
-    const metric = this.root.querySelector('[name="sweep_metric"]').value;
-    const c = sweepColumns(this.sweep.results, 'plant.tip_mass', metric);
-    this.sweepPlot.setData([c.x, c.line, c.stable, c.unstable]);
-    this.root.querySelector('[data-sweep-hint]').hidden = c.x.length > 0;
+    renderSweep(this); // sweepview.js: with the kept sweep and the stale mark
+  }
+
+  /** The controls changed (or not): grey and label the sweep if it is no longer theirs. */
+  markSweep(sc) {
+    return markSweep(this, sc);
   }
 }

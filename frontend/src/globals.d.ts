@@ -5,6 +5,7 @@ interface Window {
   __lastReplay?: { id: string | null; t: number };
   __lastUpdate?: { id: string; t: number; metrics?: Record<string, unknown>; n?: number; error?: unknown };
   __tabId?: string;
+  __marks?: { mark: 'offline' | 'stale' | null; text: string };
   __flexarm?: Record<string, unknown>;
   __lab?: { exercise: string | null; checks: unknown[]; allPassed?: boolean; submitted?: unknown };
 }

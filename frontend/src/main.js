@@ -24,8 +24,9 @@ import { ctx, run, scenario, state } from './state.js';
 import { exportCsv, exportJson, restoreFromUrl, share, shareUrl } from './sharing.js';
 import { exposeState, noteTabId } from './testhooks.js';
 import { mountViewer, viewer } from './viewerpanel.js';
-import { onConn, showError, toast } from './status.js';
-import { onFrame, scheduleRun } from './runcontrol.js';
+import { showError, toast } from './status.js';
+import { describeCursor, onConnection, onCursorTime, onFrame, scheduleRun } from './runcontrol.js';
+import { installPlotCursor } from './plotcursor.js';
 import { uniqueTabId } from './tabid.js';
 import { initExercises } from './exercise.js';
 import { initDesigns } from './exercisedesigns.js';
@@ -47,6 +48,7 @@ async function boot() {
   decorateMetricRows();
   ctx.plots = new TimePlots($('#plots'));
   ctx.plots.showSource('base', false);
+  installPlotCursor(ctx.plots, { onTime: onCursorTime, describe: describeCursor }); // the 3D arm follows
   ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });
 
   const [{ id }, presetResp, fieldResp] = await Promise.all([
@@ -65,7 +67,7 @@ async function boot() {
   installLabActions();
 
   mountViewer($('#viewer'), ctx.tabId);
-  ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConn });
+  ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConnection });
 
   $$('[data-view]').forEach((b) => b.addEventListener('click', () => showView(b.dataset.view)));
   installTabKeys($('[role=tablist]'));

@@ -7,9 +7,12 @@ import { getPath, idealScenario } from './scenario.js';
 import { RunScheduler } from './scheduler.js';
 import { scheduleUrlUpdate } from './sharing.js';
 import { ctx, run, scenario, state } from './state.js';
-import { clearError, setStatus, showError, toast } from './status.js';
-import { noteReplay, noteSent, noteStarted, noteUpdate } from './testhooks.js';
-import { setBusy } from './viewerpanel.js';
+import { clearError, onConn, setStatus, showError, status, toast } from './status.js';
+import { noteMarks, noteReplay, noteSent, noteStarted, noteUpdate } from './testhooks.js';
+import { seekArm, setBusy, viewer, viewerReconnected } from './viewerpanel.js';
+import { metricsNote, plotMark, scenarioKey } from './livestate.js';
+import { markMetrics, markPlots } from './livemarks.js';
+import { fmtNum } from './format.js';
 import { RunBuffer, bufferFromResponse } from './runbuffer.js';
 import { baselineOnGrid, idealOnGrid, limitLines } from './plotdata.js';
 import { ctlEls } from './controlpanel.js';
@@ -20,6 +23,7 @@ const scheduler = new RunScheduler({ start: () => startRun(), canHold: () => !st
 
 export function scheduleRun() {
   scheduler.request();
+  refreshMarks();
 }
 
 export function runSettled() {
@@ -107,6 +111,7 @@ export function onStarted(msg) {
   const dt = msg.dt ?? sc.sample_time ?? 0.002;
   const buf = new RunBuffer(n, dt, { id: msg.id, scenario: sc, design: msg.design ?? null });
   run.current = buf;
+  run.failed = null;
   clearError();
   $$('.ctl.invalid').forEach((r) => r.classList.remove('invalid'));
   const ideal = run.ideal && run.ideal.key === idealKey(sc) ? idealOnGrid(run.ideal.buf, buf) : null;
@@ -126,6 +131,7 @@ export function onStarted(msg) {
   setStatus('running', `run ${run.seq}: streaming ${n} samples…`);
   startCursor();
   noteStarted(msg.id, performance.now(), n);
+  refreshMarks();
 }
 
 export function onDone(msg) {
@@ -144,6 +150,7 @@ export function onDone(msg) {
   const ms = performance.now() - run.sentAt;
   setStatus('ok', `run ${run.seq}: ${buf.filled} samples · ${ms.toFixed(0)} ms`);
   noteUpdate({ id: msg.id, t: performance.now(), metrics: buf.metrics, n: buf.filled });
+  refreshMarks();
   runSettled();
 }
 
@@ -160,7 +167,9 @@ export function onError(msg) {
   ctx.stream.settled(msg.id);
   setBusy(false);
   setStatus('error', `run ${run.seq}: rejected`);
+  run.failed = field ?? 'error';
   noteUpdate({ id: msg.id, t: performance.now(), error: msg.detail ?? 'error' });
+  refreshMarks();
   runSettled();
 }
 
@@ -222,4 +231,75 @@ export function tickCursor() {
   ctx.plots.setCursorTime(t);
   clock.textContent = `t = ${t.toFixed(2)} s`;
   cursorRaf = requestAnimationFrame(tickCursor);
+}
+
+// ---- live states that never lie: offline and stale marks, reconnection ----
+
+/** A stale mark waits this long [ms] for the run on its way (a drag would flicker otherwise). */
+const STALE_GRACE_MS = 400;
+
+let staleTimer = null;
+
+/** Mark the plots, the metrics and the sweep for what they show now (livestate.plotMark). */
+export function refreshMarks() {
+  if (!ctx.plots) return;
+  const m = plotMark({
+    online: status.conn === 'connected',
+    hasRun: !!run.current,
+    shownKey: scenarioKey(run.current?.scenario),
+    controlsKey: scenarioKey(scenario()),
+    failed: run.failed ?? null,
+    inFlight: run.latestId != null && run.current?.id !== run.latestId,
+  });
+  clearTimeout(staleTimer);
+  if (m.mark === 'stale' && !run.failed && !document.querySelector('[data-plot-mark][data-mark="stale"]:not([hidden])')) {
+    staleTimer = setTimeout(() => applyMarks(m), STALE_GRACE_MS);
+    applyMarks({ mark: null, text: '' });
+  } else {
+    applyMarks(m);
+  }
+  ctx.analysis?.markSweep?.(scenario());
+}
+
+function applyMarks(m) {
+  markPlots(ctx.plots, m);
+  markMetrics(document.querySelector('.card.metrics'), metricsNote(m), m.mark);
+  noteMarks(m);
+}
+
+/**
+ * The stream's state changed (Stream onStatus). Once it is open again after a loss (a restarted
+ * server knows nothing of this tab), the 3D view gets its scale and camera back and, unless the
+ * stream re-asks a run in flight itself, the controls' run is asked again: the plots are then
+ * the server's again and the new 3D arm has a run to replay.
+ * @param {'connecting' | 'open' | 'closed'} s
+ */
+export function onConnection(s) {
+  const back = onConn(s);
+  if (s === 'open') {
+    viewerReconnected();
+    if (back && !ctx.stream?.lastRun) scheduleRun();
+  }
+  refreshMarks();
+}
+
+/** The plots' cursor moved (hover or keys) to t: the arm and the clock follow. */
+export function onCursorTime(t, idx) {
+  run.cursorStart = null; // a replay's moving cursor gives way to the user's
+  ctx.plots.setCursorTime(null);
+  viewer.cursor = { t, idx };
+  const clock = $('[data-clock]');
+  if (clock) clock.textContent = `t = ${t.toFixed(3)} s`;
+  seekArm(t);
+}
+
+/** The values at the cursor, for the screen reader's announcement. */
+export function describeCursor(t, idx) {
+  const buf = run.current;
+  if (!buf) return `t = ${fmtNum(t, 4)} s`;
+  const v = (sig) => {
+    const a = buf.data[sig];
+    return a && idx < buf.filled ? fmtNum(a[idx], 4) : '—';
+  };
+  return `t = ${fmtNum(t, 4)} s: tip angle ${v('theta_t')} rad, error ${v('error')} rad, voltage ${v('u')} V`;
 }

@@ -32,6 +32,7 @@ export const state = {
  * @property {string | null} idealPending
  * @property {import('./runbuffer.js').RunBuffer | null} baseline
  * @property {{metrics: Record<string, any>, scenario: object} | null} shown
+ * @property {string | null} failed the field (or 'error') that got the latest run rejected
  * @property {number | null} cursorStart
  * @property {number} cursorEnd
  */
@@ -48,6 +49,7 @@ export const run = {
   idealPending: null, // key of the ideal run being fetched
   baseline: null, // RunBuffer snapshot
   shown: null, // {metrics, scenario} of the run whose numbers are on screen
+  failed: null, // why the latest run was rejected (its field), null once a run starts
   cursorStart: null,
   cursorEnd: 0,
 };

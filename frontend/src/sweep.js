@@ -79,3 +79,19 @@ export function sweepStateText(s) {
   if (s.state === 'queued') return 'queued…';
   return '';
 }
+
+/**
+ * The current sweep and a kept one on one x axis (uPlot needs one): the union of their swept
+ * values, each sweep's columns null where it has no run.
+ * @param {{x: number[], line: (number|null)[], stable: (number|null)[], unstable: (number|null)[]}} cur
+ * @param {{x: number[], line: (number|null)[]} | null} kept
+ */
+export function mergeSweeps(cur, kept) {
+  if (!kept || !kept.x.length) return { x: cur.x, line: cur.line, stable: cur.stable, unstable: cur.unstable, kept: cur.x.map(() => null) };
+  const xs = Array.from(new Set([...cur.x, ...kept.x])).sort((a, b) => a - b);
+  const at = (c, col) => {
+    const m = new Map(c.x.map((x, i) => [x, col[i]]));
+    return xs.map((x) => (m.has(x) ? m.get(x) : null));
+  };
+  return { x: xs, line: at(cur, cur.line), stable: at(cur, cur.stable), unstable: at(cur, cur.unstable), kept: at(kept, kept.line) };
+}

@@ -34,3 +34,8 @@ export function noteTabId(id) {
 export function exposeState(live) {
   window.__flexarm = live;
 }
+
+/** window.__marks: how the plots are marked now (runcontrol.refreshMarks). */
+export function noteMarks(m) {
+  window.__marks = m;
+}

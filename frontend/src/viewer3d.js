@@ -132,3 +132,93 @@ export function hideViserChrome(win) {
 export const VISER_CHROME_CSS =
   '#root .mantine-Paper-root, .mantine-Notifications-root, .mantine-Notification-root' +
   ' { display: none !important; }';
+
+// ---- the arm follows the plots' cursor; deflection scale; camera presets ----
+
+/** The deflection exaggerations offered (1: true). The server accepts 1 to 50. */
+export const SCALES = [1, 2, 5, 10, 20, 50];
+
+/** The on-screen words for a deflection scale. */
+export function scaleText(scale) {
+  return scale > 1 ? `bend drawn ×${scale}: exaggerated` : 'bend drawn ×1: true';
+}
+
+/**
+ * Latest wins, at most one send per frame: values pushed between two frames replace each
+ * other, and the one left is sent at the next frame if it differs from the last one sent. A
+ * busy channel (`ready()` false) keeps the value for a later frame: nothing ever queues, however
+ * fast the cursor moves.
+ * @template T
+ */
+export class LatestWins {
+  /**
+   * @param {(v: T) => boolean} send  sends; false if it could not (kept, tried next frame)
+   * @param {{schedule?: (cb: () => void) => any, ready?: () => boolean}} [opts]
+   */
+  constructor(send, { schedule = (cb) => requestAnimationFrame(cb), ready = () => true } = {}) {
+    this.sendFn = send;
+    this.schedule = schedule;
+    this.ready = ready;
+    /** @type {T | undefined} */
+    this.pending = undefined;
+    /** @type {T | undefined} */
+    this.last = undefined;
+    this.scheduled = false;
+    this.sent = 0; // sends done (diagnostics, tests)
+    this.pushed = 0; // values pushed
+  }
+
+  /** @param {T} v */
+  push(v) {
+    this.pushed++;
+    this.pending = v;
+    if (!this.scheduled) {
+      this.scheduled = true;
+      this.schedule(() => this.flush());
+    }
+  }
+
+  flush() {
+    this.scheduled = false;
+    const v = this.pending;
+    if (v === undefined) return;
+    if (v === this.last) {
+      this.pending = undefined;
+      return;
+    }
+    if (!this.ready() || !this.sendFn(v)) {
+      this.scheduled = true; // keep the one value, try again next frame
+      this.schedule(() => this.flush());
+      return;
+    }
+    this.sent++;
+    this.last = v;
+    this.pending = undefined;
+  }
+
+  /** Forget the last value sent (e.g. a new server: send the next one even if equal). */
+  reset() {
+    this.last = undefined;
+  }
+}
+
+/**
+ * viser's client retries its websocket only while its document has focus; embedded in the
+ * dashboard it never has, so after a server restart the 3D view would stay dead. Make the
+ * embedded client believe it has focus (it then retries every second on its own), and nudge it
+ * with a focus event (e.g. when the dashboard's own stream is back). Same-origin frames only.
+ */
+export function keepViserRetrying(win, nudge = false) {
+  try {
+    const doc = win?.document;
+    if (!doc) return false;
+    if (!win.__flexarmRetry) {
+      doc.hasFocus = () => true;
+      win.__flexarmRetry = true;
+    }
+    if (nudge) win.dispatchEvent(new win.Event('focus'));
+    return true;
+  } catch {
+    return false; // not same-origin
+  }
+}
