@@ -266,27 +266,38 @@ def test_cursor_moves_are_latest_wins(live: tuple[Page, Any]) -> None:
 
 
 def test_rejected_change_marks_plots_and_metrics_stale(dash: Page) -> None:
+    """A change the server rejects (a load starting before t = 0: the core's bound, not the
+    page's) leaves the previous run on the plots: marked stale, in words, until a run of the
+    controls is rendered."""
     pg = dash.page
     assert pg.evaluate("() => window.__marks?.mark ?? null") is None
-    box = pg.locator('input[type=number][data-num="controller.outer_pole"]')
-    box.fill("-5")
-    box.dispatch_event("change")
+    prev = dash.last_id()
+    pg.click('[data-action="add-disturbance"]')
+    dash.wait_run(prev)
+    pg.wait_for_function("() => window.__marks?.mark === null", timeout=WAIT_MS)
+    start = pg.locator('[data-dist="0"] [name="dist-start"]')
+    start.fill("-1")
+    start.dispatch_event("change")
     pg.wait_for_function("() => window.__marks?.mark === 'stale'", timeout=WAIT_MS)
     marks = pg.evaluate("() => [...document.querySelectorAll('[data-plot-mark]')]"
                         ".map(e => ({hidden: e.hidden, text: e.textContent}))")
     assert len(marks) >= 5 and all(not m["hidden"] and m["text"].startswith("Stale") for m in marks), marks
-    assert "rejected" in marks[0]["text"]
+    assert "rejected" in marks[0]["text"] and "disturbances.0.start" in marks[0]["text"], marks[0]
     note = pg.locator("[data-metrics-note]")
     assert note.is_visible() and "Stale" in note.inner_text()
     # the card's name says it too (the plot is an image to assistive technology)
     assert "Stale" in (pg.get_attribute('[data-plot="tip"]', "aria-label") or "")
+    # the status line says the run was rejected, beside a dot that is not green
+    assert "rejected" in pg.inner_text("[data-status-text]")
+    assert pg.get_attribute("[data-status]", "data-status") == "error"
     prev = dash.last_id()
-    box.fill("12")
-    box.dispatch_event("change")
+    start.fill("1")
+    start.dispatch_event("change")
     dash.wait_run(prev)
     pg.wait_for_function("() => window.__marks?.mark === null", timeout=WAIT_MS)
     assert pg.locator("[data-plot-mark]").first.is_hidden()
     assert pg.locator("[data-metrics-note]").is_hidden()
+    assert not (pg.get_attribute('[data-plot="tip"]', "aria-label") or "").endswith(")")
 
 
 def sweep_done(p: Page, prev_done: int = 0) -> None:
@@ -301,9 +312,9 @@ def sweep_columns(p: Page) -> list[list[float | None]]:
 
 def test_sweep_goes_stale_reruns_and_keeps_one_for_comparison(dash: Page) -> None:
     pg = dash.page
-    pg.fill('[name="sweep_n"]', "7")
     pg.click('[role="tab"][data-view="analysis"]')
-    sweep_done(dash)  # the first sweep runs by itself on the first visit (7 points or 29)
+    sweep_done(dash)  # the first sweep runs by itself on the first visit
+    pg.fill('[name="sweep_n"]', "7")
     pg.click('[data-action="sweep"]')  # the 7-point sweep
     pg.wait_for_function("() => window.__flexarm.analysis.sweepJob !== null", timeout=WAIT_MS)
     sweep_done(dash)
