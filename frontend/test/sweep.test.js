@@ -81,3 +81,20 @@ describe('linspace', () => {
     expect(linspace(1, 2, 3)).toEqual([1, 1.5, 2]);
   });
 });
+
+describe('a kept sweep beside the current one', () => {
+  it('puts both on the union of their swept values, null where a sweep has no run', async () => {
+    const { mergeSweeps } = await import('../src/sweep.js');
+    const cur = { x: [0.01, 0.02, 0.03], line: [1, 2, 3], stable: [1, 2, null], unstable: [null, null, 3] };
+    const kept = { x: [0.02, 0.04], line: [20, 40] };
+    const m = mergeSweeps(cur, kept);
+    expect(m.x).toEqual([0.01, 0.02, 0.03, 0.04]);
+    expect(m.line).toEqual([1, 2, 3, null]);
+    expect(m.stable).toEqual([1, 2, null, null]);
+    expect(m.unstable).toEqual([null, null, 3, null]);
+    expect(m.kept).toEqual([null, 20, null, 40]);
+    const alone = mergeSweeps(cur, null);
+    expect(alone.x).toEqual(cur.x);
+    expect(alone.kept).toEqual([null, null, null]);
+  });
+});

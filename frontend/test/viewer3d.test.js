@@ -82,3 +82,78 @@ describe('hideViserChrome', () => {
     expect(hideViserChrome(win)).toBe(false);
   });
 });
+
+describe('the arm follows the cursor: latest wins', () => {
+  function fakeFrames() {
+    const q = [];
+    return { schedule: (cb) => q.push(cb), frame: () => q.splice(0).forEach((cb) => cb()), get waiting() { return q.length; } };
+  }
+
+  it('sends at most one value per frame, the latest, and only when it changed', async () => {
+    const { LatestWins } = await import('../src/viewer3d.js');
+    const f = fakeFrames();
+    const sent = [];
+    const s = new LatestWins((v) => (sent.push(v), true), { schedule: f.schedule });
+    for (let i = 0; i < 500; i++) s.push(i * 0.002);
+    expect(sent).toEqual([]);
+    expect(f.waiting).toBe(1); // one frame asked, however many moves
+    f.frame();
+    expect(sent).toEqual([499 * 0.002]);
+    s.push(499 * 0.002); // the same time again: nothing to send
+    f.frame();
+    expect(sent.length).toBe(1);
+    expect(s.pushed).toBe(501);
+    expect(s.sent).toBe(1);
+    s.reset(); // a new server: the same time is sent again
+    s.push(499 * 0.002);
+    f.frame();
+    expect(sent.length).toBe(2);
+  });
+
+  it('keeps the one value while the channel is busy or closed, never a queue', async () => {
+    const { LatestWins } = await import('../src/viewer3d.js');
+    const f = fakeFrames();
+    let ready = false;
+    const sent = [];
+    const s = new LatestWins((v) => (sent.push(v), true), { schedule: f.schedule, ready: () => ready });
+    s.push(1);
+    f.frame();
+    s.push(2);
+    s.push(3);
+    f.frame();
+    expect(sent).toEqual([]);
+    expect(f.waiting).toBe(1);
+    ready = true;
+    f.frame();
+    expect(sent).toEqual([3]);
+    expect(f.waiting).toBe(0);
+    // a send that fails (socket closed under it) is retried next frame, still one value
+    let ok = false;
+    const s2 = new LatestWins(() => ok, { schedule: f.schedule });
+    s2.push(7);
+    f.frame();
+    expect(s2.sent).toBe(0);
+    ok = true;
+    f.frame();
+    expect(s2.sent).toBe(1);
+  });
+
+  it('labels an exaggerated bend in words', async () => {
+    const { scaleText, SCALES } = await import('../src/viewer3d.js');
+    expect(scaleText(1)).toMatch(/×1: true/);
+    expect(scaleText(10)).toMatch(/×10: exaggerated/);
+    expect(SCALES[0]).toBe(1);
+    expect(Math.max(...SCALES)).toBe(50);
+  });
+
+  it('keeps the embedded viser client retrying without focus', async () => {
+    const { keepViserRetrying } = await import('../src/viewer3d.js');
+    const events = [];
+    const win = { document: { hasFocus: () => false }, Event: class { constructor(t) { this.type = t; } }, dispatchEvent: (e) => events.push(e.type) };
+    expect(keepViserRetrying(win)).toBe(true);
+    expect(win.document.hasFocus()).toBe(true);
+    keepViserRetrying(win, true);
+    expect(events).toEqual(['focus']);
+    expect(keepViserRetrying(null)).toBe(false);
+  });
+});
