@@ -19,6 +19,7 @@ import httpx
 import pytest
 
 from tests.dashboard.conftest import VIEWPORT, WAIT_MS, Page
+from tests.dashboard.test_craft import axe_serious
 from tests.support.browser import viser_frame
 from tests.support.ports import free_port
 from tests.support.servers import ServerProcess
@@ -290,6 +291,8 @@ def test_rejected_change_marks_plots_and_metrics_stale(dash: Page) -> None:
     # the status line says the run was rejected, beside a dot that is not green
     assert "rejected" in pg.inner_text("[data-status-text]")
     assert pg.get_attribute("[data-status]", "data-status") == "error"
+    bad = axe_serious(dash)  # the marks are readable (contrast) and named
+    assert bad == [], bad
     prev = dash.last_id()
     start.fill("1")
     start.dispatch_event("change")
@@ -334,6 +337,8 @@ def test_sweep_goes_stale_reruns_and_keeps_one_for_comparison(dash: Page) -> Non
     assert "stale" in pg.inner_text("[data-sweep-status]")
     opacity = pg.evaluate("() => getComputedStyle(document.querySelector('#sweep-plot canvas')).opacity")
     assert float(opacity) < 0.6
+    bad = axe_serious(dash)
+    assert bad == [], bad
     # keep it for comparison, then re-run for the new controls
     pg.click('[data-action="sweep-keep"]')
     pg.click('[data-action="sweep-rerun"]')
