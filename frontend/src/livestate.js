@@ -31,7 +31,7 @@ export function statusView(conn, runNote) {
     case 'reconnecting':
       return { kind: 'reconnecting', text: 'reconnecting…' };
     case 'offline':
-      return { kind: 'offline', text: 'offline: server not reachable, retrying' };
+      return { kind: 'offline', text: 'offline, retrying…' };
     default:
       if (!runNote || runNote.kind === 'idle') return { kind: 'ok', text: 'connected' };
       if (runNote.kind === 'running') return { kind: 'running', text: `running · ${runNote.text}` };

@@ -9,7 +9,7 @@ import { scheduleUrlUpdate } from './sharing.js';
 import { ctx, run, scenario, state } from './state.js';
 import { clearError, onConn, setStatus, showError, status, toast } from './status.js';
 import { noteMarks, noteReplay, noteSent, noteStarted, noteUpdate } from './testhooks.js';
-import { seekArm, setBusy, viewer, viewerReconnected } from './viewerpanel.js';
+import { markViewerOffline, seekArm, setBusy, viewer, viewerReconnected } from './viewerpanel.js';
 import { metricsNote, plotMark, scenarioKey } from './livestate.js';
 import { markMetrics, markPlots } from './livemarks.js';
 import { fmtNum } from './format.js';
@@ -258,6 +258,7 @@ export function refreshMarks() {
   } else {
     applyMarks(m);
   }
+  markViewerOffline(status.conn !== 'connected' && status.everOpen);
   ctx.analysis?.markSweep?.(scenario());
 }
 

@@ -51,6 +51,12 @@ export function viewerReconnected() {
   if (viewer.frame) keepViserRetrying(viewer.frame.contentWindow, true);
 }
 
+/** Say on the 3D view that it is frozen while the server is away (it reconnects by itself). */
+export function markViewerOffline(offline) {
+  const el = document.querySelector('[data-viewer-offline]');
+  if (el instanceof HTMLElement) el.hidden = !offline;
+}
+
 /** The scale menu, the top-view toggle and the exaggeration badge. */
 function installViewControls() {
   const sel = /** @type {HTMLSelectElement | null} */ (document.querySelector('[name="viewer_scale"]'));

@@ -400,6 +400,7 @@ def test_server_restart_reconnects_stream_and_3d_view(browser: Any) -> None:
                                 ".map(e => e.hidden ? '' : e.textContent)")
         assert marks and all(m.startswith("Offline") for m in marks), marks
         assert "Offline" in p.page.inner_text("[data-metrics-note]")
+        assert p.page.locator("[data-viewer-offline]").is_visible()  # the frozen 3D view says so
         # Replay while offline does not pretend to play
         p.page.click('[data-action="replay"]')
         p.page.wait_for_function(
@@ -416,6 +417,7 @@ def test_server_restart_reconnects_stream_and_3d_view(browser: Any) -> None:
         p.page.wait_for_function("() => window.__marks?.mark === null", timeout=WAIT_MS)
         s = status(p)
         assert s["text"].startswith("connected"), s
+        assert p.page.locator("[data-viewer-offline]").is_hidden()
         # the 3D client reconnected by itself to the new server's viser (a client of this tab)
         tab = p.page.evaluate("window.__tabId")
         url = srv2.url
