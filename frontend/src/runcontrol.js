@@ -262,7 +262,12 @@ export function refreshMarks() {
   ctx.analysis?.markSweep?.(scenario());
 }
 
+let lastMark = '';
+
 function applyMarks(m) {
+  const key = `${m.mark}|${m.text}`;
+  if (key === lastMark) return; // a drag calls this per input: touch the DOM only on a change
+  lastMark = key;
   markPlots(ctx.plots, m);
   markMetrics(document.querySelector('.card.metrics'), metricsNote(m), m.mark);
   noteMarks(m);
