@@ -12,7 +12,7 @@ import numpy as np
 
 from .scene import BEAM_POINTS, REST_POSE, ClientScene, Pose, make_pose
 
-__all__ = ["Run", "Tab", "Work", "due", "make_run", "push", "run_pose"]
+__all__ = ["Run", "Tab", "Work", "due", "make_run", "pose_key", "push", "run_pose"]
 
 # run storage: long runs are thinned to at most this many samples (>= 1/120 s apart)
 _KEEP_ALL_SAMPLES = 4096
@@ -59,6 +59,7 @@ class Tab:
     camera: str = "perspective"
     camera_seq: int = 0  # bumped by every camera preset asked (clients apply it once)
     dirty: bool = False  # the drawn frame must be pushed again (scale changed)
+    last_shown: tuple[Any, ...] | None = None  # pose_key of the last pose pushed
 
     def seek_index(self, t: float) -> int:
         """The sample nearest to ``t`` (clamped to the run)."""
@@ -176,17 +177,31 @@ def _deflection(modal: Any, shapes: Any, n: int) -> np.ndarray:
     return q.T @ ph
 
 
-@dataclass(frozen=True)
-class Work:
-    """One tab's frame in a tick: the run's sample ``index`` drawn at ``scale`` on ``scenes``,
-    and the camera preset those scenes have not applied yet (None: none)."""
+class Work(tuple[Any, ...]):
+    """One tab's frame in a tick: unpacks as ``(run, sample, scenes)`` (the run's ``sample``
+    index for ``scenes``; run None: no run yet, the rest pose) and carries ``scale`` (the
+    deflection drawn) and the camera preset those scenes have not applied yet (None: none)."""
 
-    run: Run | None  # None: no run yet (the rest pose; a camera preset still applies)
-    index: int
-    scale: float
+    run: Run | None
+    sample: int
     scenes: list[ClientScene]
-    camera: str | None = None
-    camera_seq: int = 0
+    scale: float
+    camera: str | None
+    camera_seq: int
+
+    def __new__(cls, run: Run | None, sample: int, scenes: list[ClientScene], scale: float = 1.0,
+                camera: str | None = None, camera_seq: int = 0) -> Work:
+        w = super().__new__(cls, (run, sample, scenes))
+        w.run, w.sample, w.scenes = run, sample, scenes
+        w.scale, w.camera, w.camera_seq = scale, camera, camera_seq
+        return w
+
+
+def pose_key(run: Run, i: int, scale: float = 1.0) -> tuple[Any, ...]:
+    """Everything ``run_pose(run, i, scale)`` draws but its clock: equal keys, equal arms."""
+    ref = None if run.theta_ref is None else float(run.theta_ref[i])
+    w = None if run.deflection is None else run.deflection[i].tobytes()
+    return (float(run.theta_m[i]), float(run.theta_t[i]), ref, run.tip_mass, run.length, w, scale)
 
 
 def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[Work]:
@@ -194,7 +209,12 @@ def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[Work]:
     active tab whose drawn frame changed, the run, the sample to show and the tab's clients.
     The sample is the one at ``now`` of a playing run, or the one of the latest seek (which
     stops playback and is then held). A tab whose frame is final (the run's last sample, a seek,
-    a held frame redrawn at a new scale) stops being active."""
+    a held frame redrawn at a new scale) stops being active.
+
+    While playing, an arm at rest (before a move starts, a run restarted every 100 ms by a drag,
+    a settled hold) shows the same pose tick after tick: pushed once, not 30 times a second
+    (its clock then shows the time that pose began). A seek, a new scale or a camera preset is
+    always pushed: the clock says which sample the cursor asked."""
     work = []
     for tab in list(active):
         st = tabs.get(tab)
@@ -203,25 +223,30 @@ def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[Work]:
             continue
         camera = None
         scenes = list(st.clients.values())
-        if any(sc.camera_seq != st.camera_seq for sc in scenes):
+        if any(getattr(sc, "camera_seq", st.camera_seq) != st.camera_seq for sc in scenes):
             camera = st.camera
         if st.run is None:
             if camera is not None:
-                work.append(Work(None, 0, st.scale, scenes, camera, st.camera_seq))
+                work.append(Work(None, 0, scenes, st.scale, camera, st.camera_seq))
             active.discard(tab)
             continue
+        forced = st.dirty or camera is not None
         if st.seek is not None:
             st.held = st.seek_index(st.seek)
             st.seek = None
             st.playing = False
+            forced = True
         if st.playing:
             i, final = st.index_at(now)
         else:
             i, final = st.held_index(), True
-        if i != st.last_index or st.dirty or camera is not None:
-            work.append(Work(st.run, i, st.scale, scenes, camera, st.camera_seq))
+        if i != st.last_index or forced:
             st.last_index = i
-            st.dirty = False
+            key = pose_key(st.run, i, st.scale)
+            if forced or key != st.last_shown:
+                st.last_shown = key
+                st.dirty = False
+                work.append(Work(st.run, i, scenes, st.scale, camera, st.camera_seq))
         if final:
             st.playing = False
             active.discard(tab)
@@ -232,7 +257,7 @@ def push(work: list[Work]) -> int:
     """Send one tick's poses (outside the lock); the number of client frames pushed."""
     pushed = 0
     for w in work:
-        pose = REST_POSE if w.run is None else run_pose(w.run, w.index, w.scale)
+        pose = REST_POSE if w.run is None else run_pose(w.run, w.sample, w.scale)
         for scene in w.scenes:
             if not scene.alive():  # disconnected under us: its callback drops it
                 continue
