@@ -213,8 +213,8 @@ def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[Work]:
 
     While playing, an arm at rest (before a move starts, a run restarted every 100 ms by a drag,
     a settled hold) shows the same pose tick after tick: pushed once, not 30 times a second
-    (its clock then shows the time that pose began). A seek, a new scale or a camera preset is
-    always pushed: the clock says which sample the cursor asked."""
+    (its clock then shows the time that pose began). The final frame, a seek, a new scale or a
+    camera preset is always pushed: the clock says which sample is held."""
     work = []
     for tab in list(active):
         st = tabs.get(tab)
@@ -243,7 +243,7 @@ def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[Work]:
         if i != st.last_index or forced:
             st.last_index = i
             key = pose_key(st.run, i, st.scale)
-            if forced or key != st.last_shown:
+            if forced or final or key != st.last_shown:  # the final frame's clock: the end
                 st.last_shown = key
                 st.dirty = False
                 work.append(Work(st.run, i, scenes, st.scale, camera, st.camera_seq))
