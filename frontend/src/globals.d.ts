@@ -7,5 +7,6 @@ interface Window {
   __tabId?: string;
   __marks?: { mark: 'offline' | 'stale' | null; text: string };
   __flexarm?: Record<string, unknown>;
+  __adaptive?: { estimate?: unknown; marker?: unknown; compare?: unknown };
   __lab?: { exercise: string | null; checks: unknown[]; allPassed?: boolean; submitted?: unknown };
 }
