@@ -303,10 +303,21 @@ def test_rejected_change_marks_plots_and_metrics_stale(dash: Page) -> None:
     assert not (pg.get_attribute('[data-plot="tip"]', "aria-label") or "").endswith(")")
 
 
-def sweep_done(p: Page, prev_done: int = 0) -> None:
+def sweep_done(p: Page) -> None:
     p.page.wait_for_function(
         "() => (document.querySelector('[data-sweep-status]').textContent || '').startsWith('done')"
         " && !window.__flexarm.analysis.sweepJob", timeout=WAIT_MS)
+
+
+def new_sweep(p: Page, action: str) -> None:
+    """Click ``action`` and wait for a new sweep to be rendered (a 7-run sweep may be done
+    before a wait for it to be running would look)."""
+    p.page.evaluate("() => { window.__prevSweep = window.__flexarm.analysis.sweep ?? null; }")
+    p.page.click(f'[data-action="{action}"]')
+    p.page.wait_for_function(
+        "() => window.__flexarm.analysis.sweep && window.__flexarm.analysis.sweep !== window.__prevSweep",
+        timeout=WAIT_MS)
+    sweep_done(p)
 
 
 def sweep_columns(p: Page) -> list[list[float | None]]:
@@ -318,9 +329,7 @@ def test_sweep_goes_stale_reruns_and_keeps_one_for_comparison(dash: Page) -> Non
     pg.click('[role="tab"][data-view="analysis"]')
     sweep_done(dash)  # the first sweep runs by itself on the first visit
     pg.fill('[name="sweep_n"]', "7")
-    pg.click('[data-action="sweep"]')  # the 7-point sweep
-    pg.wait_for_function("() => window.__flexarm.analysis.sweepJob !== null", timeout=WAIT_MS)
-    sweep_done(dash)
+    new_sweep(dash, "sweep")  # the 7-point sweep
     first = sweep_columns(dash)
     assert len(first[0]) == 7
     stale = pg.locator("[data-sweep-stale]")
@@ -341,9 +350,7 @@ def test_sweep_goes_stale_reruns_and_keeps_one_for_comparison(dash: Page) -> Non
     assert bad == [], bad
     # keep it for comparison, then re-run for the new controls
     pg.click('[data-action="sweep-keep"]')
-    pg.click('[data-action="sweep-rerun"]')
-    pg.wait_for_function("() => window.__flexarm.analysis.sweepJob !== null", timeout=WAIT_MS)
-    sweep_done(dash)
+    new_sweep(dash, "sweep-rerun")
     assert stale.is_hidden()
     assert not pg.evaluate("() => document.querySelector('#sweep-plot').classList.contains('stale')")
     cols = sweep_columns(dash)
