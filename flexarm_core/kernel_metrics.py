@@ -17,6 +17,7 @@ from .kernel_slots import (
     M_PEAK_VOLTAGE,
     M_RESIDUAL_VIBRATION,
     M_RMS_ERROR,
+    M_RMS_VOLTAGE_AFTER_MOVE,
     M_SATURATED,
     M_SETTLE_AFTER_MOVE,
     M_SETTLING,
@@ -77,7 +78,10 @@ def compute_metrics(out, mv, umax, n_ok, metrics):
       small-deflection cantilever of SPEC 1 and 6 holds to a few %) over a complete run;
     - settle_after_move: from the END of the judged move until |theta_t - target| stays
       within 1 % of |move| [s] (NaN if it is still outside at the last sample);
-    - residual_vibration: max |error| from the end of the judged move on [rad].
+    - residual_vibration: max |error| from the end of the judged move on [rad];
+    - rms_voltage_after_move: RMS of the applied voltage from the end of the judged move on
+      [V]: the reference is still there, so what remains is the controller's answer to the
+      encoder's quantisation and the gauges' noise (NaN when no sample lies after the move).
     """
     N = out.shape[1]
     for i in range(N_METRICS):
@@ -116,11 +120,17 @@ def compute_metrics(out, mv, umax, n_ok, metrics):
     move_end = move_start + move_dur
     if complete:
         res = -1.0
+        usq = 0.0
+        n_after = 0
         for k in range(n_ok):
             if out[S_T, k] >= move_end - 1e-12:
                 res = max(res, abs(out[S_ERROR, k]))
+                usq += out[S_U, k] * out[S_U, k]
+                n_after += 1
         if res >= 0.0:
             metrics[M_RESIDUAL_VIBRATION] = res
+        if n_after > 0:
+            metrics[M_RMS_VOLTAGE_AFTER_MOVE] = math.sqrt(usq / n_after)
     move = move_to - move_from
     if move == 0.0:
         metrics[M_OVERSHOOT] = 0.0

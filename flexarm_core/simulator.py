@@ -45,12 +45,13 @@ SIGNALS = ("t", "theta_t_ref", "theta_t", "theta_m_ref", "theta_mr", "theta_m", 
 METRICS = ("max_abs_error", "rms_error", "final_error", "overshoot", "settling_time",
            "peak_voltage", "saturated_fraction", "peak_torque", "max_deflection", "model_valid",
            "settle_after_move", "residual_vibration", "omega0_estimate", "tip_mass_estimate",
-           "identified_at")
+           "identified_at", "rms_voltage_after_move")
 METRIC_UNITS = {"max_abs_error": "rad", "rms_error": "rad", "final_error": "rad",
                 "overshoot": "%", "settling_time": "s", "peak_voltage": "V",
                 "saturated_fraction": "-", "peak_torque": "N m", "max_deflection": "rad",
                 "model_valid": "-", "settle_after_move": "s", "residual_vibration": "rad",
                 "omega0_estimate": "rad/s", "tip_mass_estimate": "kg", "identified_at": "s",
+                "rms_voltage_after_move": "V",
                 "spectral_radius": "-", "stable": "-", "diverged": "-", "aborted": "-"}
 #: one short sentence per metric (tooltips, help lines)
 METRIC_DEFINITIONS = {
@@ -75,6 +76,9 @@ METRIC_DEFINITIONS = {
     "tip_mass_estimate": "Adaptive GPI: the tip mass c / (omega_0^2 L^2) the estimate means.",
     "identified_at": "Adaptive GPI: when the estimate was declared and the controller retuned "
                      "(empty: never, the design was kept).",
+    "rms_voltage_after_move": "Root mean square of the applied voltage from the end of the last "
+                              "move on, where the reference rests and what the motor still gets "
+                              "is the answer to encoder quantisation and gauge noise.",
     "stable": "Linearised sampled loop stable: without friction, saturation or sensor "
               "imperfections, true plant and designed discrete controller (with the "
               "computation delay), every closed-loop pole is strictly inside the unit circle.",

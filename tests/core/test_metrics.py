@@ -95,3 +95,31 @@ def test_every_metric_has_a_unit_and_a_definition():
         assert name in METRIC_UNITS and METRIC_DEFINITIONS[name].endswith(".")
     assert "linearised sampled loop stable" in METRIC_DEFINITIONS["stable"].lower()
     assert str(K.MODEL_DEFLECTION_LIMIT) in METRIC_DEFINITIONS["model_valid"]
+
+
+def test_rms_voltage_after_the_move_on_hand_built_signals():
+    # u = -1, -0.8, ..., 1 at t = 0, 0.1, ..., 1; the move ends at 0.6 s: u = 0.2, 0.4, ..., 1.0
+    m = _metrics()
+    assert m["rms_voltage_after_move"] == pytest.approx(math.sqrt(2.2 / 5), rel=1e-15)
+    # a stopped run has no "after the move" to judge
+    assert math.isnan(_metrics(n_ok=8)["rms_voltage_after_move"])
+
+
+def test_rms_voltage_after_the_move_is_the_rms_of_the_simulated_voltage_there():
+    # numpy on the simulated voltage signal, independent of the kernel's loop
+    quiet = Scenario().replace(**{"sensors.encoder_resolution": 0.0, "plant.coulomb_friction": 0.0})
+    noisy = Scenario().replace(**{"sensors.torque_noise": 0.003})
+    late = Scenario().replace(**{"reference.moves.0.start": 1.0, "reference.moves.0.duration": 1.5})
+    values = {}
+    for name, sc in (("paper", Scenario()), ("quiet", quiet), ("noisy", noisy), ("late", late)):
+        r = simulate(sc)
+        move = sc.reference.moves[-1]
+        after = r.t >= move.start + move.duration - 1e-12
+        expected = float(np.sqrt(np.mean(r.u[after] ** 2)))
+        assert r.metrics["rms_voltage_after_move"] == pytest.approx(expected, rel=1e-12)
+        values[name] = r.metrics["rms_voltage_after_move"]
+    assert METRIC_UNITS["rms_voltage_after_move"] == "V"
+    # gauge noise is what it measures: with 3 mN m of noise the voltage after the move is far
+    # livelier than the paper's run, which in turn carries the encoder's quantisation
+    assert values["noisy"] > 5 * values["paper"]
+    assert values["quiet"] < values["paper"]
