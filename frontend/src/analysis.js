@@ -20,9 +20,9 @@ const LOOPS = [
 ];
 const DESIGN_LOOPS = LOOPS.filter((l) => l.key !== 'actuator');
 
-export const SWEEP_METRICS = ['max_abs_error', 'rms_error', 'final_error', 'overshoot', 'settling_time', 'settle_after_move', 'residual_vibration', 'max_deflection', 'peak_voltage', 'saturated_fraction', 'peak_torque', 'spectral_radius'];
+export const SWEEP_METRICS = ['max_abs_error', 'rms_error', 'final_error', 'overshoot', 'settling_time', 'settle_after_move', 'residual_vibration', 'max_deflection', 'peak_voltage', 'rms_voltage_after_move', 'saturated_fraction', 'peak_torque', 'spectral_radius'];
 /** What the pole map offers (every metric of a run that is a number). */
-export const MAP_METRICS = ['max_abs_error', 'rms_error', 'final_error', 'overshoot', 'settling_time', 'settle_after_move', 'residual_vibration', 'max_deflection', 'peak_voltage', 'saturated_fraction', 'peak_torque', 'spectral_radius'];
+export const MAP_METRICS = ['max_abs_error', 'rms_error', 'final_error', 'overshoot', 'settling_time', 'settle_after_move', 'residual_vibration', 'max_deflection', 'peak_voltage', 'rms_voltage_after_move', 'saturated_fraction', 'peak_torque', 'spectral_radius'];
 const MAP_X = 'controller.outer_pole';
 const MAP_Y = 'controller.inner_pole';
 

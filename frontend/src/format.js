@@ -97,6 +97,7 @@ export const METRIC_DEFS = [
   { key: 'max_deflection', label: 'Max beam deflection', unit: 'rad', lower: true },
   { key: 'model_valid', label: 'Within the beam model', unit: '', bool: true },
   { key: 'peak_voltage', label: 'Peak voltage', unit: 'V', lower: true },
+  { key: 'rms_voltage_after_move', label: 'RMS voltage after the move', unit: 'V', lower: true },
   { key: 'saturated_fraction', label: 'Saturated', unit: '%', scale: 100, lower: true },
   { key: 'peak_torque', label: 'Peak torque', unit: 'N m', lower: true },
   { key: 'spectral_radius', label: 'Spectral radius', unit: '', lower: true },

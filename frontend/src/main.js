@@ -21,7 +21,9 @@ import { applyFieldBounds, applyPreset, buildControls, fillPresets, syncControls
 import { buildDisturbances } from './disturbances.js';
 import { buildMetricRows, clearBaseline, installTabKeys, pin, showView } from './panels.js';
 import { ctx, run, scenario, state } from './state.js';
-import { exportCsv, exportJson, restoreFromUrl, share, shareUrl } from './sharing.js';
+import { exportCsv, exportJson, installImport, loadVersion, restoreFromUrl, share, shareUrl } from './sharing.js';
+import { mountGuide } from './guide.js';
+import { mountTraceToggle } from './compare.js';
 import { exposeState, noteTabId } from './testhooks.js';
 import { mountViewer, viewer } from './viewerpanel.js';
 import { onConn, showError, toast } from './status.js';
@@ -47,6 +49,9 @@ async function boot() {
   decorateMetricRows();
   ctx.plots = new TimePlots($('#plots'));
   ctx.plots.showSource('base', false);
+  mountTraceToggle($('#plots'), () => ctx.plots.redraw());
+  mountGuide($('main'));
+  loadVersion();
   ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });
 
   const [{ id }, presetResp, fieldResp] = await Promise.all([
@@ -79,6 +84,7 @@ async function boot() {
   $('[data-action="csv"]').addEventListener('click', exportCsv);
   $('[data-action="json"]').addEventListener('click', exportJson);
   $('[data-action="share"]').addEventListener('click', share);
+  installImport($('[data-action="import"]'), $('[name="import_run"]'), scheduleRun);
   $('[data-action="viewer-size"]').addEventListener('click', () => $('.viewer').classList.toggle('big'));
   $('[data-action="replay"]').addEventListener('click', () => {
     if (!ctx.stream.send({ type: 'replay' })) toast('Not connected');

@@ -9,6 +9,8 @@ import { idealKey } from './runcontrol.js';
 import { snapshot } from './runbuffer.js';
 import { toast } from './status.js';
 import { renderHonestWarnings } from './honest.js';
+import { catalogPath, diffLeaves, fmtChange } from './scenariodiff.js';
+import { scheduleUrlUpdate } from './sharing.js';
 
 export function buildMetricRows() {
   $('#metric-rows').innerHTML = METRIC_DEFS.map(
@@ -46,6 +48,40 @@ export function renderMetrics() {
     }
   }
   document.body.classList.toggle('has-baseline', !!base);
+  renderBaselineChip();
+}
+
+/** The unit of a scenario field (from GET /api/v1/fields), by leaf path. */
+export function unitOf(path) {
+  return ctx.fieldBounds[catalogPath(path)]?.unit ?? null;
+}
+
+/** The baseline chip: every field where this run's scenario differs from the baseline's. */
+export function renderBaselineChip() {
+  const chip = $('[data-baseline-chip]');
+  const b = run.baseline;
+  if (!b) {
+    chip.hidden = true;
+    chip.replaceChildren();
+    return;
+  }
+  const cur = run.shown?.scenario ?? run.current?.scenario ?? scenario();
+  const changes = diffLeaves(b.scenario, cur);
+  chip.hidden = false;
+  const head = document.createElement('span');
+  head.className = 'chip-head';
+  head.textContent = changes.length
+    ? `vs baseline (dashed), ${changes.length} field${changes.length > 1 ? 's' : ''} changed:`
+    : 'baseline (dashed): same scenario as this run';
+  const list = document.createElement('ul');
+  list.className = 'chip-changes';
+  for (const c of changes) {
+    const li = document.createElement('li');
+    li.dataset.path = c.path;
+    li.textContent = fmtChange(c, unitOf);
+    list.append(li);
+  }
+  chip.replaceChildren(head, list);
 }
 
 export function renderWarnings() {
@@ -98,16 +134,18 @@ export function pin() {
     toast('Wait for the run to finish, then pin it.');
     return;
   }
-  run.baseline = snapshot(cur);
-  ctx.plots.setContext({ base: baselineOnGrid(run.baseline, cur) });
+  pinBuffer(snapshot(cur));
+}
+
+/** Make a finished run (a snapshot, or one rebuilt from a share link) the baseline. */
+export function pinBuffer(buf) {
+  run.baseline = buf;
+  if (run.current) ctx.plots.setContext({ base: baselineOnGrid(run.baseline, run.current) });
   ctx.plots.showSource('base', true);
   ctx.plots.redraw();
   renderMetrics();
-  const c = cur.scenario.controller, p = cur.scenario.plant;
-  const chip = $('[data-baseline-chip]');
-  chip.hidden = false;
-  chip.textContent = `baseline: a = ${c.outer_pole}, p = ${c.inner_pole}, m = ${p.tip_mass} kg`;
   $('[data-action="clear-baseline"]').disabled = false;
+  scheduleUrlUpdate();
 }
 
 export function clearBaseline() {
@@ -116,8 +154,13 @@ export function clearBaseline() {
   ctx.plots.showSource('base', false);
   ctx.plots.redraw();
   renderMetrics();
-  $('[data-baseline-chip]').hidden = true;
   $('[data-action="clear-baseline"]').disabled = true;
+  scheduleUrlUpdate();
+}
+
+/** The view shown now ('response' or 'analysis'). */
+export function currentView() {
+  return $('[role=tab][aria-selected="true"]')?.dataset.view ?? 'response';
 }
 
 export function showView(name) {
@@ -128,6 +171,7 @@ export function showView(name) {
   $$('[data-panel]').forEach((p) => (p.hidden = p.dataset.panel !== name));
   ctx.analysis.setVisible(name === 'analysis');
   if (name === 'response') ctx.plots.resize();
+  scheduleUrlUpdate();
 }
 
 /** ARIA tab pattern on the view tabs: arrows move and select (wrapping), Home/End jump. */

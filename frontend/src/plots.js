@@ -5,6 +5,7 @@ import { drawDisturbanceBands } from './disturbances.js';
 import uPlot from 'uplot';
 import { TIME_PLOTS, plotData } from './plotdata.js';
 import { fmtNum, tickLabel } from './format.js';
+import { compareData, drawEnvelopes, yRange } from './compare.js';
 
 const SYNC_KEY = 'flexarm-time';
 
@@ -88,7 +89,7 @@ export class TimePlots {
         points: { size: 5 },
       },
       legend: { live: true },
-      scales: { x: { time: false } },
+      scales: { x: { time: false }, y: { range: yRange } },
       axes: [
         { values: axisValues, size: 30, stroke: '#57606a', grid: { stroke: '#eaeef2' }, ticks: { stroke: '#d0d7de' } },
         { values: axisValues, size: axisSize, stroke: '#57606a', grid: { stroke: '#eaeef2' }, ticks: { stroke: '#d0d7de' } },
@@ -113,7 +114,7 @@ export class TimePlots {
           },
         ],
         draw: [() => this._placeCursor()],
-        drawClear: [(u) => drawDisturbanceBands(u, this._ctx.current?.scenario?.disturbances)],
+        drawClear: [(u) => drawDisturbanceBands(u, this._ctx.current?.scenario?.disturbances), drawEnvelopes],
       },
     };
   }
@@ -155,7 +156,7 @@ export class TimePlots {
         const alt = p.card.querySelector('.sr-only');
         if (alt) alt.textContent = describePlot(p.spec, d);
         p.u.batch(() => {
-          p.u.setData(d, true);
+          p.u.setData(compareData(p.u, p.spec, d), true);
           if (this.zoom) p.u.setScale('x', this.zoom);
         });
       }
