@@ -53,7 +53,9 @@ export function renderMetrics() {
 
 /** The unit of a scenario field (from GET /api/v1/fields), by leaf path. */
 export function unitOf(path) {
-  return ctx.fieldBounds[catalogPath(path)]?.unit ?? null;
+  const f = ctx.fieldBounds;
+  // the catalogue names list items by their first one (reference.moves.0.to)
+  return (f[path] ?? f[path.replace(/\.\d+(?=\.|$)/g, '.0')] ?? f[catalogPath(path)])?.unit ?? null;
 }
 
 /** The baseline chip: every field where this run's scenario differs from the baseline's. */

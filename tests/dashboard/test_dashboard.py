@@ -187,7 +187,10 @@ def test_csv_download(dash: Any, tmp_path: Any) -> None:
         dash.page.click('[data-action="csv"]')
     path = tmp_path / "run.csv"
     dl.value.save_as(path)
-    lines = path.read_text().strip().split("\n")
+    # the commented metadata header (tests/dashboard/test_craft_data.py checks it) is skipped,
+    # the header row's units dropped: name [unit] -> name
+    lines = [ln for ln in path.read_text().strip().split("\n") if not ln.startswith("#")]
+    lines[0] = ",".join(h.split(" [")[0] for h in lines[0].split(","))
     assert lines[0] == ",".join(SIGNALS)
     assert len(lines) == upd["n"] + 1 == 1001 + 1
     first, last = (list(map(float, row.split(","))) for row in (lines[1], lines[-1]))
@@ -209,7 +212,7 @@ def test_csv_download(dash: Any, tmp_path: Any) -> None:
         dash.page.click('[data-action="json"]')
     jpath = tmp_path / "scenario.json"
     dj.value.save_as(jpath)
-    assert json.loads(jpath.read_text())["duration"] == 2.0
+    assert json.loads(jpath.read_text())["scenario"]["duration"] == 2.0
 
 
 def test_pin_and_compare(dash: Any) -> None:
