@@ -205,7 +205,7 @@ def test_csv_download(dash: Any, tmp_path: Any) -> None:
     scol = {name: float(v) if v else math.nan
             for name, v in zip(server[0].split(","), server[-1].split(","), strict=True)}
     assert set(lines[0].split(",")) <= set(scol)
-    assert all(math.isclose(scol[name], b, rel_tol=1e-9, abs_tol=1e-12)
+    assert all(math.isclose(scol[name], b, rel_tol=5.000001e-9, abs_tol=1e-12)  # 9 digits
                for name, b in zip(lines[0].split(","), last, strict=True))
     # and the scenario as JSON
     with dash.page.expect_download(timeout=120_000) as dj:
