@@ -26,8 +26,9 @@ import { mountGuide } from './guide.js';
 import { mountTraceToggle } from './compare.js';
 import { exposeState, noteTabId } from './testhooks.js';
 import { mountViewer, viewer } from './viewerpanel.js';
-import { onConn, showError, toast } from './status.js';
-import { onFrame, scheduleRun } from './runcontrol.js';
+import { showError, toast } from './status.js';
+import { describeCursor, onConnection, onCursorTime, onFrame, scheduleRun } from './runcontrol.js';
+import { installPlotCursor } from './plotcursor.js';
 import { uniqueTabId } from './tabid.js';
 import { initExercises } from './exercise.js';
 import { initDesigns } from './exercisedesigns.js';
@@ -52,6 +53,7 @@ async function boot() {
   mountTraceToggle($('#plots'), () => ctx.plots.redraw());
   mountGuide($('main'));
   loadVersion();
+  installPlotCursor(ctx.plots, { onTime: onCursorTime, describe: describeCursor }); // the 3D arm follows
   ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });
 
   const [{ id }, presetResp, fieldResp] = await Promise.all([
@@ -70,7 +72,7 @@ async function boot() {
   installLabActions();
 
   mountViewer($('#viewer'), ctx.tabId);
-  ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConn });
+  ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConnection });
 
   $$('[data-view]').forEach((b) => b.addEventListener('click', () => showView(b.dataset.view)));
   installTabKeys($('[role=tablist]'));
