@@ -24,6 +24,7 @@ import { ctx, run, scenario, state } from './state.js';
 import { exportCsv, exportJson, installImport, loadVersion, restoreFromUrl, share, shareUrl } from './sharing.js';
 import { mountGuide } from './guide.js';
 import { mountTraceToggle } from './compare.js';
+import { frameHold, installFrameHold } from './interaction.js';
 import { exposeState, noteTabId } from './testhooks.js';
 import { mountViewer, viewer } from './viewerpanel.js';
 import { showError, toast } from './status.js';
@@ -72,6 +73,7 @@ async function boot() {
   installLabActions();
 
   mountViewer($('#viewer'), ctx.tabId);
+  installFrameHold(/** @type {HTMLIFrameElement} */ (/** @type {unknown} */ ($('#viewer'))), $('.sidebar')); // the plots first while a control moves
   ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: onFrame, onStatus: onConnection });
 
   $$('[data-view]').forEach((b) => b.addEventListener('click', () => showView(b.dataset.view)));
@@ -100,6 +102,7 @@ async function boot() {
     plots: ctx.plots,
     analysis: ctx.analysis,
     viewer,
+    frameHold,
     get tabId() {
       return ctx.tabId;
     },

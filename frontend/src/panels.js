@@ -172,6 +172,7 @@ export function showView(name) {
   });
   $$('[data-panel]').forEach((p) => (p.hidden = p.dataset.panel !== name));
   ctx.analysis.setVisible(name === 'analysis');
+  ctx.plots.setHidden(name !== 'response');
   if (name === 'response') ctx.plots.resize();
   scheduleUrlUpdate();
 }

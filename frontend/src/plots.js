@@ -55,6 +55,8 @@ export class TimePlots {
     this._programmatic = 0;
     this._ctx = { current: null, ideal: null, base: null, limit: null };
     this._cursorT = null;
+    this.hidden = false; // the response view is hidden: redraws wait (skipHidden)
+    this._stale = false;
     const sync = uPlot.sync(SYNC_KEY);
     this.sync = sync;
     for (const spec of TIME_PLOTS) {
@@ -149,6 +151,7 @@ export class TimePlots {
 
   /** Redraw every plot from the context (cheap: views on typed arrays, no copies). */
   redraw() {
+    if (this.skipHidden()) return;
     this._programmatic++;
     try {
       for (const p of this.plots) {
@@ -162,6 +165,25 @@ export class TimePlots {
       }
     } finally {
       this._programmatic--;
+    }
+  }
+
+  /**
+   * The plots' view is hidden (another tab): redraws wait until it is shown again
+   * (`setHidden(false)` draws once). Returns whether this redraw is skipped.
+   */
+  skipHidden() {
+    if (!this.hidden) return false;
+    this._stale = true;
+    return true;
+  }
+
+  /** @param {boolean} hidden */
+  setHidden(hidden) {
+    this.hidden = hidden;
+    if (!hidden && this._stale) {
+      this._stale = false;
+      this.redraw();
     }
   }
 
@@ -188,7 +210,7 @@ export class TimePlots {
         continue;
       }
       const x = p.u.valToPos(t, 'x');
-      const w = p.u.over.clientWidth || p.u.bbox.width / devicePixelRatio;
+      const w = p.u.bbox.width / devicePixelRatio; // not over.clientWidth: a forced layout per frame
       if (!(x >= 0 && x <= w)) {
         p.line.style.display = 'none';
         continue;

@@ -123,9 +123,8 @@ export function onStarted(msg) {
   });
   requestRedraw();
   renderDesign(msg.design);
-  // the server accepted the scenario: now the ideal overlay and the ctx.analysis of the same one
-  // (asking before could only add a second error for an invalid scenario)
-  scheduleIdeal(sc);
+  // the server accepted the scenario: now the analysis of the same one (asking before could
+  // only add a second error for an invalid scenario); the ideal overlay once this run is drawn
   ctx.analysis.refresh();
   $('#metric-rows').classList.add('stale');
   setStatus('running', `run ${run.seq}: streaming ${n} samples…`);
@@ -151,6 +150,9 @@ export function onDone(msg) {
   setStatus('ok', `run ${run.seq}: ${buf.filled} samples · ${ms.toFixed(0)} ms`);
   noteUpdate({ id: msg.id, t: performance.now(), metrics: buf.metrics, n: buf.filled });
   refreshMarks();
+  // the ideal twin is a second simulation: asked after this run is drawn, so that it never
+  // competes with it (on the server or for this page's main thread)
+  scheduleIdeal(buf.scenario);
   runSettled();
 }
 
@@ -187,6 +189,9 @@ let lastRedraw = 0;
 export function requestRedraw() {
   if (redrawRaf || redrawTimer) return;
   const n = run.current ? run.current.n : 0;
+  // a fast run of the usual length is whole within a few ms: its `done` frame draws it once;
+  // progressive redraws of it would only take the frames a drag needs (bench_dashboard.py)
+  if (!state.realtime && n <= 5000 && run.current && !run.current.done) return;
   const wait = n > 5000 ? STREAM_REDRAW_MS - (performance.now() - lastRedraw) : 0;
   const go = () => {
     redrawTimer = null;

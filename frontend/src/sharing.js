@@ -67,10 +67,15 @@ export function shareUrl() {
 
 export function scheduleUrlUpdate() {
   // history.replaceState is rate-limited by browsers: write at most ~3 times a second
+  // and when the page is idle: replaceState costs a few ms, never in the frame of a redraw
   if (urlTimer) return;
   urlTimer = setTimeout(() => {
-    urlTimer = null;
-    writeUrl();
+    const write = () => {
+      urlTimer = null;
+      writeUrl();
+    };
+    if (typeof requestIdleCallback === 'function') requestIdleCallback(write, { timeout: 1000 });
+    else write();
   }, 300);
 }
 
