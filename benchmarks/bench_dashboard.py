@@ -256,7 +256,9 @@ def main() -> int:
     try:
         before = build_ref(args.before, tmp) if args.before else None
         with running_server() as url, sync_playwright() as p:
-            browser = launch_chromium(p)
+            # the "before" page is answered by request interception, which Chromium's local
+            # network access checks treat as a public page talking to loopback: off for both
+            browser = launch_chromium(p, ["--disable-features=LocalNetworkAccessChecks"])
             try:
                 if before is not None:
                     out["before"] = measure(browser, url, args.changes, args.drag_s, before)
