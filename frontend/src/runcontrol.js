@@ -36,6 +36,7 @@ export function startRun() {
   run.latestId = id;
   run.latestScenario = sc;
   run.sentAt = performance.now();
+  clearTimeout(idealTimer); // the ideal twin waits for controls at rest (scheduleIdeal at done)
   noteSent(id, run.sentAt);
   ctx.stream.run({ type: 'run', id, scenario: sc, pace: state.realtime ? 'realtime' : 'fast' });
   // a fast run takes the main thread for a moment: the (software) 3D waits; a real-time run
