@@ -22,7 +22,10 @@ import { applyFieldBounds, applyPreset, buildControls, fillPresets, syncControls
 import { buildDisturbances } from './disturbances.js';
 import { buildMetricRows, clearBaseline, installTabKeys, pin, showView } from './panels.js';
 import { ctx, run, scenario, state } from './state.js';
-import { exportCsv, exportJson, restoreFromUrl, share, shareUrl } from './sharing.js';
+import { exportCsv, exportJson, installImport, loadVersion, restoreFromUrl, share, shareUrl } from './sharing.js';
+import { mountGuide } from './guide.js';
+import { mountTraceToggle } from './compare.js';
+import { frameHold, installFrameHold } from './interaction.js';
 import { exposeState, noteTabId } from './testhooks.js';
 import { mountViewer, viewer } from './viewerpanel.js';
 import { showError, toast } from './status.js';
@@ -50,6 +53,9 @@ async function boot() {
   decorateMetricRows();
   ctx.plots = new TimePlots($('#plots'));
   ctx.plots.showSource('base', false);
+  mountTraceToggle($('#plots'), () => ctx.plots.redraw());
+  mountGuide($('main'));
+  loadVersion();
   installPlotCursor(ctx.plots, { onTime: onCursorTime, describe: describeCursor }); // the 3D arm follows
   ctx.analysis = new AnalysisView($('[data-panel="analysis"]'), { getScenario: () => run.current?.scenario ?? scenario(), setValues: setControlValues });
 
@@ -70,6 +76,7 @@ async function boot() {
   installLabActions();
 
   mountViewer($('#viewer'), ctx.tabId);
+  installFrameHold(/** @type {HTMLIFrameElement} */ (/** @type {unknown} */ ($('#viewer'))), $('.sidebar')); // the plots first while a control moves
   ctx.stream = new Stream(streamUrl(location, ctx.tabId), { onMessage: (m) => { onFrame(m); onAdaptiveFrame(m); }, onStatus: onConnection });
 
   $$('[data-view]').forEach((b) => b.addEventListener('click', () => showView(b.dataset.view)));
@@ -84,6 +91,7 @@ async function boot() {
   $('[data-action="csv"]').addEventListener('click', exportCsv);
   $('[data-action="json"]').addEventListener('click', exportJson);
   $('[data-action="share"]').addEventListener('click', share);
+  installImport($('[data-action="import"]'), $('[name="import_run"]'), scheduleRun);
   $('[data-action="viewer-size"]').addEventListener('click', () => $('.viewer').classList.toggle('big'));
   $('[data-action="replay"]').addEventListener('click', () => {
     if (!ctx.stream.send({ type: 'replay' })) toast('Not connected');
@@ -97,6 +105,7 @@ async function boot() {
     plots: ctx.plots,
     analysis: ctx.analysis,
     viewer,
+    frameHold,
     get tabId() {
       return ctx.tabId;
     },

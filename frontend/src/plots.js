@@ -5,6 +5,7 @@ import { drawDisturbanceBands } from './disturbances.js';
 import uPlot from 'uplot';
 import { TIME_PLOTS, plotData } from './plotdata.js';
 import { fmtNum, tickLabel } from './format.js';
+import { compareData, drawEnvelopes, yRange } from './compare.js';
 
 const SYNC_KEY = 'flexarm-time';
 
@@ -54,6 +55,8 @@ export class TimePlots {
     this._programmatic = 0;
     this._ctx = { current: null, ideal: null, base: null, limit: null };
     this._cursorT = null;
+    this.hidden = false; // the response view is hidden: redraws wait (skipHidden)
+    this._stale = false;
     const sync = uPlot.sync(SYNC_KEY);
     this.sync = sync;
     for (const spec of TIME_PLOTS) {
@@ -88,7 +91,7 @@ export class TimePlots {
         points: { size: 5 },
       },
       legend: { live: true },
-      scales: { x: { time: false } },
+      scales: { x: { time: false }, y: { range: yRange } },
       axes: [
         { values: axisValues, size: 30, stroke: '#57606a', grid: { stroke: '#eaeef2' }, ticks: { stroke: '#d0d7de' } },
         { values: axisValues, size: axisSize, stroke: '#57606a', grid: { stroke: '#eaeef2' }, ticks: { stroke: '#d0d7de' } },
@@ -113,7 +116,7 @@ export class TimePlots {
           },
         ],
         draw: [() => this._placeCursor()],
-        drawClear: [(u) => drawDisturbanceBands(u, this._ctx.current?.scenario?.disturbances)],
+        drawClear: [(u) => drawDisturbanceBands(u, this._ctx.current?.scenario?.disturbances), drawEnvelopes],
       },
     };
   }
@@ -148,6 +151,7 @@ export class TimePlots {
 
   /** Redraw every plot from the context (cheap: views on typed arrays, no copies). */
   redraw() {
+    if (this.skipHidden()) return;
     this._programmatic++;
     try {
       for (const p of this.plots) {
@@ -155,12 +159,31 @@ export class TimePlots {
         const alt = p.card.querySelector('.sr-only');
         if (alt) alt.textContent = describePlot(p.spec, d);
         p.u.batch(() => {
-          p.u.setData(d, true);
+          p.u.setData(compareData(p.u, p.spec, d), true);
           if (this.zoom) p.u.setScale('x', this.zoom);
         });
       }
     } finally {
       this._programmatic--;
+    }
+  }
+
+  /**
+   * The plots' view is hidden (another tab): redraws wait until it is shown again
+   * (`setHidden(false)` draws once). Returns whether this redraw is skipped.
+   */
+  skipHidden() {
+    if (!this.hidden) return false;
+    this._stale = true;
+    return true;
+  }
+
+  /** @param {boolean} hidden */
+  setHidden(hidden) {
+    this.hidden = hidden;
+    if (!hidden && this._stale) {
+      this._stale = false;
+      this.redraw();
     }
   }
 
@@ -187,7 +210,7 @@ export class TimePlots {
         continue;
       }
       const x = p.u.valToPos(t, 'x');
-      const w = p.u.over.clientWidth || p.u.bbox.width / devicePixelRatio;
+      const w = p.u.bbox.width / devicePixelRatio; // not over.clientWidth: a forced layout per frame
       if (!(x >= 0 && x <= w)) {
         p.line.style.display = 'none';
         continue;

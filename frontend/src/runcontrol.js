@@ -36,6 +36,7 @@ export function startRun() {
   run.latestId = id;
   run.latestScenario = sc;
   run.sentAt = performance.now();
+  clearTimeout(idealTimer); // the ideal twin waits for controls at rest (scheduleIdeal at done)
   noteSent(id, run.sentAt);
   ctx.stream.run({ type: 'run', id, scenario: sc, pace: state.realtime ? 'realtime' : 'fast' });
   // a fast run takes the main thread for a moment: the (software) 3D waits; a real-time run
@@ -123,9 +124,8 @@ export function onStarted(msg) {
   });
   requestRedraw();
   renderDesign(msg.design);
-  // the server accepted the scenario: now the ideal overlay and the ctx.analysis of the same one
-  // (asking before could only add a second error for an invalid scenario)
-  scheduleIdeal(sc);
+  // the server accepted the scenario: now the analysis of the same one (asking before could
+  // only add a second error for an invalid scenario); the ideal overlay once this run is drawn
   ctx.analysis.refresh();
   $('#metric-rows').classList.add('stale');
   setStatus('running', `run ${run.seq}: streaming ${n} samples…`);
@@ -151,6 +151,9 @@ export function onDone(msg) {
   setStatus('ok', `run ${run.seq}: ${buf.filled} samples · ${ms.toFixed(0)} ms`);
   noteUpdate({ id: msg.id, t: performance.now(), metrics: buf.metrics, n: buf.filled });
   refreshMarks();
+  // the ideal twin is a second simulation: asked after this run is drawn, so that it never
+  // competes with it (on the server or for this page's main thread)
+  scheduleIdeal(buf.scenario);
   runSettled();
 }
 
@@ -187,6 +190,9 @@ let lastRedraw = 0;
 export function requestRedraw() {
   if (redrawRaf || redrawTimer) return;
   const n = run.current ? run.current.n : 0;
+  // a fast run of the usual length is whole within a few ms: its `done` frame draws it once;
+  // progressive redraws of it would only take the frames a drag needs (bench_dashboard.py)
+  if (!state.realtime && n <= 5000 && run.current && !run.current.done) return;
   const wait = n > 5000 ? STREAM_REDRAW_MS - (performance.now() - lastRedraw) : 0;
   const go = () => {
     redrawTimer = null;
