@@ -146,13 +146,14 @@ def _design_part(d: GPIDesign) -> dict[str, Any]:
     }
 
 
-def stream_design_payload(sc: Scenario) -> dict[str, Any]:
+def stream_design_payload(sc: Scenario, poles: np.ndarray | None = None) -> dict[str, Any]:
     """The design as a stream's ``started`` frame carries it: gains, both controllers, the
     feedforwards and the poles, all closed form (tens of microseconds). The design view's
-    margins (milliseconds per new design) are /design's and /analysis's, not every run's."""
+    margins (milliseconds per new design) are /design's and /analysis's, not every run's.
+    ``poles``: the run's sampled-loop poles (`SimulationResult.poles`) when already known."""
     d = design_gpi(sc.plant, sc.controller, sc.sample_time)
     out = dict(_design_part(d))
-    z = sampled_poles_fast(sc)
+    z = sampled_poles_fast(sc) if poles is None else poles
     out["poles"] = {**out.pop("design_poles"), "sampled_true_z": _cplx(z),
                     "spectral_radius": float(np.max(np.abs(z)))}
     out["true_omega0"] = sc.plant.omega0
@@ -200,7 +201,8 @@ def encode_stream(sc: Scenario, run_id: str | int, chunk: int, cancel: Any = Non
     r = run_simulation(sc, cancel, budget=budget, seconds=seconds)
     n = int(r.signals.shape[1])
     frames = [dumps({"type": "started", "id": run_id, "n": n, "dt": sc.sample_time,
-                     "format": fmt, "signals": list(SIGNALS), "design": stream_design_payload(sc)})]
+                     "format": fmt, "signals": list(SIGNALS),
+                     "design": stream_design_payload(sc, r.poles)})]
     if fmt == "binary":
         frames.extend(run_frames(run_id, SIGNALS, r.signals, chunk))
     else:

@@ -185,12 +185,17 @@ class SimulationResult:
     plant_state : ndarray or None
         The modal plant's state X = [theta, q_1..q_N, theta', q_1'..q_N'] per sample,
         (2 (N + 1), n) [rad, m, rad/s, m/s] (SPEC 8); None for the paper's one-mode arm.
+    poles : ndarray or None
+        The linearised sampled loop's poles (z-plane, `np.sort_complex` order) that ``stable``
+        and ``spectral_radius`` are read from, as `analysis.sampled_poles_fast` gives them;
+        None from the batch paths or when that loop is not finite.
     """
 
     scenario: Scenario
     signals: np.ndarray = field(repr=False)
     metrics: dict[str, Any]
     plant_state: np.ndarray | None = field(default=None, repr=False)
+    poles: np.ndarray | None = field(default=None, repr=False)
     t: np.ndarray = field(init=False, repr=False)
     theta_t_ref: np.ndarray = field(init=False, repr=False)
     theta_t: np.ndarray = field(init=False, repr=False)
@@ -390,8 +395,16 @@ def simulate(
     F = np.empty((K.N_LOOP_MAX, K.N_LOOP_MAX))
     XS = _state_array(MP, sc.n_samples)
     K.run_one(P, mv, np.empty(0), _token(cancel), out, met, F, MP, dist, XS)
-    return SimulationResult(sc, out, metrics_dict(met, float(spectral_radius(F, int(met[K.M_LOOP_N])))),
-                            XS if XS.shape[0] else None)
+    n = int(met[K.M_LOOP_N])
+    poles = None
+    if np.isfinite(F[:n, :n]).all():
+        # one eigen-decomposition for the metrics and for whoever shows the poles (a stream's
+        # started frame): ~40 % of a short run's cost outside the kernel when done twice
+        poles = np.sort_complex(np.linalg.eigvals(F[:n, :n]))
+        srad = float(np.max(np.abs(poles)))
+    else:
+        srad = float(spectral_radius(F, n))
+    return SimulationResult(sc, out, metrics_dict(met, srad), XS if XS.shape[0] else None, poles)
 
 
 def _state_array(MP: np.ndarray, n: int) -> np.ndarray:

@@ -169,3 +169,16 @@ def test_beam_shape_clamps_a_deflection_past_the_model():
     # within the range nothing changes
     np.testing.assert_allclose(beam_shape(0.2, 0.1, 0.5, 9, max_deflection=0.3),
                                beam_shape(0.2, 0.1, 0.5, 9))
+
+
+@pytest.mark.parametrize("overrides", [{}, {"controller.computation_delay": 1},
+                                       {"plant.beam_mass": 0.05, "plant.modes": 3},
+                                       {"controller.inner_pole": 700.0}])
+def test_a_run_carries_the_poles_its_stable_metric_reads(overrides):
+    # the stream's started frame shows r.poles instead of a second eigen-decomposition
+    sc = Scenario().replace(**overrides)
+    r = simulate(sc)
+    z = sampled_poles_fast(sc)
+    assert r.poles is not None and np.array_equal(r.poles, z)
+    assert r.metrics["spectral_radius"] == float(np.max(np.abs(z)))
+    assert r.metrics["stable"] == bool(np.max(np.abs(z)) < 1.0)
