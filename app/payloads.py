@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import OrderedDict
 from collections.abc import Iterator
@@ -40,11 +41,12 @@ def dumps(obj: Any) -> bytes:
 
 
 def _cplx(v: np.ndarray) -> list[list[float | None]]:
-    return [[_f(z.real), _f(z.imag)] for z in np.asarray(v, dtype=complex)]
+    return [[_f(z.real), _f(z.imag)] for z in np.asarray(v, dtype=complex).tolist()]
 
 
 def _f(v: float | None) -> float | None:
-    return None if v is None or not np.isfinite(v) else float(v)
+    # math.isfinite on plain floats: numpy's costs ~1 us a call, and a started frame has dozens
+    return None if v is None or not math.isfinite(v) else float(v)
 
 
 def margins_payload(m: LoopMargins) -> dict[str, Any]:
