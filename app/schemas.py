@@ -161,8 +161,11 @@ class Health(BaseModel):
 
 
 def to_scenario(model: BaseModel) -> Scenario:
-    """Validated pydantic body -> core Scenario (cross-field checks happen here)."""
-    return Scenario.from_dict(model.model_dump())
+    """Validated pydantic body -> core Scenario (cross-field checks happen here). Only the
+    fields the client set go through the core's checks again: the rest are the core's own
+    defaults (the models' defaults are those, `_model_from`), and re-checking all ~35 fields
+    cost more than a short run's simulation."""
+    return Scenario.from_dict(model.model_dump(exclude_unset=True))
 
 
 class MapAxisModel(BaseModel):
