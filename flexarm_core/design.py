@@ -175,8 +175,12 @@ def design_gpi(
     pl = plant or _DEFAULT_PLANT
     co = controller or _DEFAULT_CONTROLLER
     # keyed on the numbers the design depends on: a sweep of the true tip mass reuses one design
-    return _design(co.outer_pole, co.inner_pole, co.design_w2(pl), pl.A, pl.B,
-                   float(sample_time), co.discretization)
+    # co.design_w2(pl), pl.A and pl.B written out (the same expressions, so the same numbers;
+    # tests/core/test_design.py): three calls cost ~8 % of a design
+    return _design(co.outer_pole, co.inner_pole,
+                   pl.stiffness / (co.design_tip_mass * pl.length**2),
+                   pl.motor_constant / (pl.gear_ratio * pl.motor_inertia),
+                   pl.viscous_friction / pl.motor_inertia, float(sample_time), co.discretization)
 
 
 def _compiled_entry(dispatcher: Any) -> Any:
@@ -200,8 +204,7 @@ def _design(a: float, p: float, w2: float, A: float, B: float, Ts: float, method
         K.design_into(a, p, w2, A, B, Ts, METHOD_CODES[method], d)  # compiles / loads the cache
         _design_into = _compiled_entry(K.design_into)
     else:
-        _design_into(float(a), float(p), float(w2), float(A), float(B), float(Ts),
-                     METHOD_CODES[method], d)
+        _design_into(a, p, w2, A, B, Ts, METHOD_CODES[method], d)  # unboxes ints as floats too
     # a frozen dataclass's __init__ sets each field through object.__setattr__ (~2 us here,
     # where sweeps of designs spend their time); the instance is the same
     g = object.__new__(GPIDesign)

@@ -13,11 +13,12 @@ import { COLORS } from './plotdata.js';
 import { linspace, submitSweep, sweepColumns, sweepStateText } from './sweep.js';
 import { installSweepExtras, keptSeries, markSweep, renderSweep } from './sweepview.js';
 
+// each loop its own line pattern as well as its colour (nothing told by colour alone)
 const LOOPS = [
-  { key: 'actuator', label: 'Real loop (actuator)', stroke: '#24292f' },
-  { key: 'outer', label: 'Outer, design view', stroke: COLORS.live },
-  { key: 'outer_true', label: 'Outer, true mass', stroke: COLORS.ideal },
-  { key: 'inner', label: 'Inner, design view', stroke: COLORS.inner },
+  { key: 'actuator', label: 'Real loop (actuator, solid)', stroke: '#24292f', dash: undefined },
+  { key: 'outer', label: 'Outer, design view (dashed)', stroke: COLORS.live, dash: [6, 3] },
+  { key: 'outer_true', label: 'Outer, true mass (dotted)', stroke: COLORS.ideal, dash: [2, 3] },
+  { key: 'inner', label: 'Inner, design view (dash-dot)', stroke: COLORS.inner, dash: [10, 3, 2, 3] },
 ];
 const DESIGN_LOOPS = LOOPS.filter((l) => l.key !== 'actuator');
 
@@ -99,7 +100,7 @@ export class AnalysisView {
       ],
       series: [
         { label: 'ω [rad/s]', value: (u, v) => (v == null ? '—' : fmtNum(v, 3)) },
-        ...LOOPS.map((l) => ({ label: l.label, stroke: l.stroke, width: l.key === 'actuator' ? 2.25 : 1.5, dash: l.key === 'actuator' ? undefined : [6, 3], points: { show: false }, value: (u, v) => (v == null ? '—' : fmtNum(v, 4)) })),
+        ...LOOPS.map((l) => ({ label: l.label, stroke: l.stroke, width: l.key === 'actuator' ? 2.25 : 1.5, dash: l.dash, points: { show: false }, value: (u, v) => (v == null ? '—' : fmtNum(v, 4)) })),
       ],
       hooks: { draw: [(u) => this._drawRef(u, title === 'Magnitude' ? [0] : [-180, -540])] },
     });

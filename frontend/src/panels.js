@@ -40,7 +40,8 @@ export function renderMetrics() {
     const de = $(`[data-delta="${d.key}"]`);
     if (base && cur) {
       const { text, cls } = metricDelta(d, v, base[d.key]);
-      de.textContent = text;
+      // the word as well as the colour: nothing is said by colour alone
+      de.textContent = cls === 'better' || cls === 'worse' ? `${text} ${cls}` : text;
       de.className = `delta ${cls}`;
     } else {
       de.textContent = '';

@@ -97,3 +97,15 @@ def test_tustin_is_the_bilinear_map(paper):
     s = 2 / Ts * (z - 1) / (z + 1)
     np.testing.assert_allclose(paper.inner_d(z), paper.inner(s), rtol=1e-10)
     np.testing.assert_allclose(paper.outer_d(z), paper.outer(s), rtol=1e-10)
+
+
+@pytest.mark.parametrize("a,p,m", [(12, 110, 0.03), (7.5, 95.25, 0.061), (20, 300, 0.12)])
+def test_design_reads_the_plant_as_its_properties_do(a, p, m):
+    # design_gpi writes design_w2 / A / B out for speed: the very same numbers, ints or floats
+    pl = PlantParams()
+    co = ControllerParams(outer_pole=a, inner_pole=p, design_tip_mass=m)
+    d = design_gpi(pl, co, 0.002)
+    assert (d.w2, d.A, d.B) == (co.design_w2(pl), pl.A, pl.B)
+    again = design_gpi(pl, ControllerParams(outer_pole=float(a), inner_pole=float(p),
+                                            design_tip_mass=m), 0.002)
+    assert np.array_equal(d.vector, again.vector) and d.gamma == again.gamma

@@ -227,6 +227,7 @@ def test_pin_and_compare(dash: Any) -> None:
     assert delta.is_visible()
     assert delta.inner_text().startswith("+")
     assert "worse" in (delta.get_attribute("class") or "")
+    assert delta.inner_text().endswith(" worse")  # in words too, not by colour alone
     for m in METRICS:
         assert dash.page.locator(f'[data-delta="{m}"]').count() == 1
     # the baseline is drawn: its series are shown in the legends
