@@ -93,8 +93,8 @@ def test_realtime_pace_takes_the_simulated_time(server):
 
     frames, elapsed = run(go())
     assert frames[-1]["type"] == "done"
-    # paced: never faster than the simulated 1.5 s; the upper bound only catches a hang
-    assert 1.4 < elapsed < 60
+    # paced: never faster than the simulated 1.5 s (a hang is pytest-timeout's to catch)
+    assert elapsed > 1.4
 
 
 def test_cancel_stops_a_run(server):

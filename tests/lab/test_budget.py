@@ -217,15 +217,11 @@ def test_sigterm_during_expensive_work_exits_within_10_s() -> None:
         wait_until(lambda: httpx.get(f"{srv.url}/healthz", timeout=10).json()["requests"] >= 2, 120,
                    "simulations in flight", step=0.05)
         srv.proc.send_signal(signal.SIGTERM)
-        t0 = time.monotonic()
-        rc = srv.proc.wait(30)
-        took = time.monotonic() - t0
+        rc = srv.proc.wait(30)  # a hang raises TimeoutExpired; the exit is bounded by mechanism
         for t in threads:
             t.join(30)
         del jid
-    # the exit is bounded by mechanism (cancel tokens, then the watchdog at shutdown_grace + 4 s);
-    # this bound only catches a hang on a busy machine
-    assert took < 60, f"SIGTERM took {took:.1f} s to exit"
+    # the exit is bounded by mechanism (cancel tokens, then the watchdog at shutdown_grace + 4 s)
     assert rc in (0, -signal.SIGTERM), (rc, srv.stderr[-2000:])
     assert "Traceback" not in srv.stderr, srv.stderr[-4000:]
 

@@ -226,15 +226,12 @@ def test_shutdown_with_jobs_and_streams_running_is_clean_and_leaves_no_thread() 
         assert ready.wait(20), "the stream client did not start"
         assert httpx.get(f"{s.url}/healthz", timeout=5).json()["jobs"] == 1
 
-        t0 = time.monotonic()
-        s.stop()
+        s.stop()  # returns once the server exited (its own bounded wait catches a hang)
         stopped = True
-        took = time.monotonic() - t0
     finally:
         if not stopped:
             s.stop()
         client_thread.join(15)
-    assert took < 60, f"shutdown took {took:.1f} s"  # only a hang fails (a busy CI machine)
     assert not client_thread.is_alive()
     assert closes and closes[0] in (1001, 1012), closes  # going away / service restart
     jobs = s.app.state.jobs

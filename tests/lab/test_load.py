@@ -57,7 +57,7 @@ def test_a_short_class_is_served_correctly() -> None:
         assert s.st.completed >= 1 and not s.st.errors
     runs = out["runs"]
     assert runs["completed"] + runs["superseded"] == runs["sent"]
-    assert out["request_to_done_ms"]["p95"] < 5000  # generous: the benchmark holds the target
+    assert out["request_to_done_ms"]["n"] == runs["completed"] > 0  # latency is the benchmark's
     # each 3D view got its own arm, and its tab's runs played on it: the tip follows the dragged
     # tip mass, and the last run (nothing supersedes it) swings the hub. Every update is scoped to
     # this view's own client, none to another's.
