@@ -156,6 +156,21 @@ function axes() {
   return [{ ...ax, size: 30 }, { ...ax, size: 46 }];
 }
 
+/** uPlot options shared by this view's time plots (estimate, compare): the rest is theirs. */
+function timePlotOptions(width, height, series, extra = {}) {
+  return {
+    width,
+    height,
+    pxAlign: false,
+    cursor: { drag: { x: false, y: false } },
+    legend: { live: false },
+    scales: { x: { time: false } },
+    axes: axes(),
+    series,
+    ...extra,
+  };
+}
+
 function buildEstimateCard() {
   const card = h('section', 'card adaptive-estimate');
   card.dataset.card = 'adaptive-estimate';
@@ -168,22 +183,12 @@ function buildEstimateCard() {
   $('.card.metrics').after(card);
   const body = /** @type {HTMLElement} */ (card.querySelector('.plot-body'));
   const u = new uPlot(
-    {
-      width: body.clientWidth || 400,
-      height: 170,
-      pxAlign: false,
-      cursor: { drag: { x: false, y: false } },
-      legend: { live: false },
-      scales: { x: { time: false } },
-      axes: axes(),
-      series: [
-        { label: 't [s]' },
-        { label: 'ω̂0 estimate', stroke: EST_COLOR, width: 2, spanGaps: false, points: { show: false } },
-        { label: 'true ω0', stroke: TRUE_COLOR, width: 1.25, dash: [5, 4], points: { show: false } },
-        { label: 'design ω0', stroke: DESIGN_COLOR, width: 1.25, dash: [2, 3], points: { show: false } },
-      ],
-      hooks: { draw: [() => placeMarker()] },
-    },
+    timePlotOptions(body.clientWidth || 400, 170, [
+      { label: 't [s]' },
+      { label: 'ω̂0 estimate', stroke: EST_COLOR, width: 2, spanGaps: false, points: { show: false } },
+      { label: 'true ω0', stroke: TRUE_COLOR, width: 1.25, dash: [5, 4], points: { show: false } },
+      { label: 'design ω0', stroke: DESIGN_COLOR, width: 1.25, dash: [2, 3], points: { show: false } },
+    ], { hooks: { draw: [() => placeMarker()] } }),
     [[], [], [], []],
     body,
   );
@@ -293,21 +298,12 @@ function buildCompareCard() {
   $('[data-panel="response"] .response-grid').before(card);
   const body = /** @type {HTMLElement} */ (card.querySelector('.plot-body'));
   plots.compare = new uPlot(
-    {
-      width: body.clientWidth || 600,
-      height: 220,
-      pxAlign: false,
-      cursor: { drag: { x: false, y: false } },
-      legend: { live: false },
-      scales: { x: { time: false } },
-      axes: axes(),
-      series: [
-        { label: 't [s]' },
-        { label: 'θt* reference', stroke: TRUE_COLOR, width: 1.25, dash: [5, 4], points: { show: false } },
-        { label: 'θt fixed design', stroke: FIXED_COLOR, width: 1.75, points: { show: false } },
-        { label: 'θt adaptive', stroke: EST_COLOR, width: 2, points: { show: false } },
-      ],
-    },
+    timePlotOptions(body.clientWidth || 600, 220, [
+      { label: 't [s]' },
+      { label: 'θt* reference', stroke: TRUE_COLOR, width: 1.25, dash: [5, 4], points: { show: false } },
+      { label: 'θt fixed design', stroke: FIXED_COLOR, width: 1.75, points: { show: false } },
+      { label: 'θt adaptive', stroke: EST_COLOR, width: 2, points: { show: false } },
+    ]),
     [[], [], [], []],
     body,
   );
