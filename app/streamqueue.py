@@ -9,7 +9,8 @@ Here each socket (``key``) has at most one run waiting: a newer run replaces it 
 in the line*, and sockets are served round robin with at most ``depth`` runs in the pool at a
 time (one per worker plus one, so no worker idles between runs; the pool's own queue stays
 short, so nothing waits there unreplaceably). A socket is served at most once per turn of the
-line whatever it sends, and the run served is always its latest.
+line whatever it sends, and the run served is always its latest; the one exception is a turn
+refunded for a run that was superseded while it computed (see `StreamQueue.submit`).
 
 Everything here runs on the event loop: no lock, no thread (app/procpool.py).
 """
@@ -41,6 +42,8 @@ class Ticket:
     result: asyncio.Future[Any]
     settled: asyncio.Future[None]
     running: asyncio.Future[Any] | None = field(default=None)
+    front: bool = False  # placed at the head of the line (see StreamQueue.submit)
+    delivered: bool = False  # its caller sent the whole run (set by the caller)
 
 
 class StreamQueue:
@@ -55,21 +58,35 @@ class StreamQueue:
         self.in_pool = 0
         self.replaced = 0  # runs superseded while waiting (counted for /healthz and tests)
         self.served = 0
+        self.refunded = 0  # runs put at the head of the line for a wasted turn (see submit)
 
     @property
     def waiting(self) -> int:
         return len(self._line)
 
-    def submit(self, key: Hashable, fn: Any, *args: Any) -> Ticket:
+    def submit(self, key: Hashable, fn: Any, *args: Any, after: Ticket | None = None) -> Ticket:
         """Queue ``fn(*args)`` for ``key``, replacing (and cancelling) the run ``key`` still has
-        waiting, in the same place in the line."""
+        waiting, in the same place in the line.
+
+        ``after``: the run this one supersedes. If that run was served (it got a worker) but
+        never delivered, its turn was spent on a result nobody will see: this run takes the
+        head of the line instead of the back. Without that refund an overloaded line feeds
+        itself: a run that waited most of a client's interval is likely superseded while it
+        computes, its successor waits a whole turn again, and so on (measured: 100 clients,
+        17 % of the computed runs thrown away, 69-81 % completed). Never twice in a row, so a
+        client sending faster than its runs finish gains at most one extra turn in two."""
         loop = asyncio.get_running_loop()
-        t = Ticket(fn, args, loop.create_future(), loop.create_future())
+        front = (after is not None and after.running is not None and not after.delivered
+                 and not after.front)
+        t = Ticket(fn, args, loop.create_future(), loop.create_future(), front=front)
         old = self._line.get(key)
         if old is not None:
             self.replaced += 1
             _drop(old)
         self._line[key] = t  # an existing key keeps its position in an OrderedDict
+        if front:
+            self._line.move_to_end(key, last=False)
+            self.refunded += 1
         self._pump()
         return t
 

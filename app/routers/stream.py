@@ -181,22 +181,24 @@ class Stream:
             # a cancelled run's simulation keeps its worker until it returns: wait for it, so
             # one socket never holds more than one worker of the shared pool
             # (a superseded run still waiting in the line is replaced there, keeping its turn)
-            t = self.inflight
+            t = prev = self.inflight
             if t is not None and t.running is not None and not t.settled.done():
                 await asyncio.shield(t.settled)
             # validation, simulation and encoding all happen in a worker process
             # (app/workers.py), reached through the fair line of app/streamqueue.py
             for attempt in (1, 2):
-                self.inflight = self.procs.streams.submit(self, stream_task, scenario, run_id,
-                                                          chunk, fmt)
+                ticket = self.procs.streams.submit(self, stream_task, scenario, run_id,
+                                                   chunk, fmt, after=prev)
+                self.inflight = ticket
                 try:
-                    out = await self.inflight.result
+                    out = await ticket.result
                     break
                 except BrokenProcessPool:  # a worker died under it: once more on the new pool
                     if attempt == 2:
                         raise
             if isinstance(out, StreamError):
                 await self.error(run_id, out.detail, out.field)
+                ticket.delivered = True  # its answer reached the client (see StreamQueue.submit)
                 return
             frames = out.frames
             loop = asyncio.get_running_loop()
@@ -220,6 +222,7 @@ class Stream:
                 if self.closed:
                     return
             await self.send(frames[-1])
+            ticket.delivered = True
         except asyncio.CancelledError:
             raise
         except Exception as e:  # never a dropped socket for one bad run

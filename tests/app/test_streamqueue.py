@@ -106,6 +106,40 @@ def test_a_caller_that_gives_up_leaves_no_run_behind() -> None:
     assert started == ["a0"] and waiting == 0
 
 
+def test_a_run_superseded_while_it_computed_refunds_its_turn_but_never_twice_in_a_row() -> None:
+    async def go() -> tuple[list[Any], list[bool], int]:
+        pool = Gate()
+        q = StreamQueue(pool, depth=1)
+        a0 = q.submit("A", _ident, "a0")  # served at once
+        b0 = q.submit("B", _ident, "b0")
+        q.submit("C", _ident, "c0")
+        await asyncio.sleep(0)
+        pool.finish("a0")
+        await a0.settled  # b0 takes the worker
+        # a0 was superseded while it computed (never delivered): its turn was wasted, so A's
+        # next run goes to the head of the line, before C, which had been waiting
+        a1 = q.submit("A", _ident, "a1", after=a0)
+        pool.finish("b0")
+        await b0.settled  # a1 takes the worker
+        q.submit("D", _ident, "d0")
+        pool.finish("a1")
+        await a1.settled  # c0 takes the worker
+        # a1 was wasted too, but it was itself a refund: a2 waits its turn behind D
+        a2 = q.submit("A", _ident, "a2", after=a1)
+        for k in ("c0", "d0", "a2"):
+            pool.finish(k)
+        await a2.settled
+        a2.delivered = True  # a run its client got refunds nothing
+        a3 = q.submit("A", _ident, "a3", after=a2)
+        pool.finish("a3")
+        await a3.settled
+        return pool.started, [a1.front, a2.front, a3.front], q.refunded
+
+    started, fronts, refunded = asyncio.run(go())
+    assert started == ["a0", "b0", "a1", "c0", "d0", "a2", "a3"]
+    assert fronts == [True, False, False] and refunded == 1
+
+
 @pytest.mark.timeout(300)
 def test_worker_processes_answer_and_a_dead_idle_worker_is_replaced() -> None:
     pool = ProcPool(2, _no_init, ())
