@@ -5,12 +5,20 @@ socket withdrew the one it superseded and queued at the back, behind every other
 so once the pool fell a little behind, a run waited longer than the 100 ms until its successor
 and was withdrawn before it ran (measured: 100 clients at 10 runs/s each, 1.8 % completed).
 
-Here each socket (``key``) has at most one run waiting: a newer run replaces it *in its place
-in the line*, and sockets are served round robin with at most ``depth`` runs in the pool at a
-time (one per worker plus one, so no worker idles between runs; the pool's own queue stays
-short, so nothing waits there unreplaceably). A socket is served at most once per turn of the
-line whatever it sends, and the run served is always its latest; the one exception is a turn
-refunded for a run that was superseded while it computed (see `StreamQueue.submit`).
+Here each socket (``key``) has at most one run waiting: a newer run replaces it, and at most
+``depth`` runs are in the pool at a time (one per worker plus one, so no worker idles between
+runs; the pool's own queue stays short, so nothing waits there unreplaceably). The run served
+is always a socket's latest, and the line serves:
+
+1. a refunded turn first: the successor of a run that was superseded while it computed (see
+   `StreamQueue.submit`);
+2. then any run that has waited ``stale_after`` (0.15 s) or more, oldest first: a client that
+   stopped sending (the end of a drag) never waits behind fresher runs for longer than that;
+3. otherwise the freshest run. A run that has waited most of its client's interval is likely
+   superseded while it computes, and its result thrown away; a fresh one has the whole
+   interval left. Served oldest-first (round robin), an overloaded line threw away 17 % of what
+   it computed and settled at 69-81 % of runs completed for 100 clients; freshest-first it
+   completes 95-98 % (benchmarks/load_class.py, 2-core machine).
 
 Everything here runs on the event loop: no lock, no thread (app/procpool.py).
 """
@@ -20,7 +28,7 @@ from __future__ import annotations
 import asyncio
 import functools
 from collections import OrderedDict
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -44,17 +52,36 @@ class Ticket:
     running: asyncio.Future[Any] | None = field(default=None)
     front: bool = False  # placed at the head of the line (see StreamQueue.submit)
     delivered: bool = False  # its caller sent the whole run (set by the caller)
+    born: float = 0.0  # when it was submitted (the line's clock) [s]
 
 
 class StreamQueue:
-    """Round-robin line of sockets in front of a process pool; see the module docstring."""
+    """The line of sockets in front of a process pool; see the module docstring.
 
-    def __init__(self, pool: Pool, depth: int) -> None:
+    Parameters
+    ----------
+    pool : Pool
+        Runs the calls (app/workers.SimPool).
+    depth : int
+        Runs in the pool at most.
+    stale_after : float
+        Wait [s] after which a run is served before fresher ones, oldest first.
+    clock : callable, optional
+        Monotonic time [s]; the running loop's by default (tests pass their own).
+    """
+
+    def __init__(self, pool: Pool, depth: int, stale_after: float = 0.15,
+                 clock: Callable[[], float] | None = None) -> None:
         if depth < 1:
             raise ValueError("depth: must be >= 1")
+        if not stale_after > 0:
+            raise ValueError("stale_after: must be > 0 s")
         self.pool = pool
         self.depth = int(depth)
-        self._line: OrderedDict[Hashable, Ticket] = OrderedDict()  # oldest turn first
+        self.stale_after = float(stale_after)
+        self._clock = clock
+        # oldest submission first; a refunded turn at the head
+        self._line: OrderedDict[Hashable, Ticket] = OrderedDict()
         self.in_pool = 0
         self.replaced = 0  # runs superseded while waiting (counted for /healthz and tests)
         self.served = 0
@@ -66,7 +93,7 @@ class StreamQueue:
 
     def submit(self, key: Hashable, fn: Any, *args: Any, after: Ticket | None = None) -> Ticket:
         """Queue ``fn(*args)`` for ``key``, replacing (and cancelling) the run ``key`` still has
-        waiting, in the same place in the line.
+        waiting.
 
         ``after``: the run this one supersedes. If that run was served (it got a worker) but
         never delivered, its turn was spent on a result nobody will see: this run takes the
@@ -78,12 +105,13 @@ class StreamQueue:
         loop = asyncio.get_running_loop()
         front = (after is not None and after.running is not None and not after.delivered
                  and not after.front)
-        t = Ticket(fn, args, loop.create_future(), loop.create_future(), front=front)
-        old = self._line.get(key)
+        t = Ticket(fn, args, loop.create_future(), loop.create_future(), front=front,
+                   born=self._now())
+        old = self._line.pop(key, None)
         if old is not None:
             self.replaced += 1
             _drop(old)
-        self._line[key] = t  # an existing key keeps its position in an OrderedDict
+        self._line[key] = t  # the newest submission last
         if front:
             self._line.move_to_end(key, last=False)
             self.refunded += 1
@@ -96,9 +124,18 @@ class StreamQueue:
         if old is not None:
             _drop(old)
 
+    def _now(self) -> float:
+        return self._clock() if self._clock is not None else asyncio.get_running_loop().time()
+
+    def _next(self) -> Ticket:
+        """The run to serve: a refund or a stale run at the head, else the freshest."""
+        head = next(iter(self._line.values()))
+        first = head.front or self._now() - head.born >= self.stale_after
+        return self._line.popitem(last=not first)[1]
+
     def _pump(self) -> None:
         while self.in_pool < self.depth and self._line:
-            _, t = self._line.popitem(last=False)
+            t = self._next()
             if t.result.done():  # its caller gave up while it waited
                 _settle(t)
                 continue

@@ -180,7 +180,7 @@ class Stream:
         try:
             # a cancelled run's simulation keeps its worker until it returns: wait for it, so
             # one socket never holds more than one worker of the shared pool
-            # (a superseded run still waiting in the line is replaced there, keeping its turn)
+            # (a superseded run still waiting in the line is replaced there)
             t = prev = self.inflight
             if t is not None and t.running is not None and not t.settled.done():
                 await asyncio.shield(t.settled)

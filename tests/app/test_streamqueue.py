@@ -45,17 +45,32 @@ def _ident(x: Any) -> Any:
     return x
 
 
-def test_a_newer_run_replaces_the_waiting_one_in_its_place_and_sockets_take_turns() -> None:
+class Clock:
+    """The line's clock, moved by the test (no wall-clock time in the order of service)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def test_a_newer_run_replaces_the_waiting_one_and_the_freshest_is_served_first() -> None:
     async def go() -> tuple[list[Any], list[bool], int, int]:
         pool = Gate()
-        q = StreamQueue(pool, depth=1)
+        clock = Clock()
+        q = StreamQueue(pool, depth=1, stale_after=0.15, clock=clock)
         busy = q.submit("A", _ident, "a0")  # runs at once: depth 1
         a1 = q.submit("A", _ident, "a1")
+        clock.t = 0.01
         b1 = q.submit("B", _ident, "b1")
+        clock.t = 0.02
         c1 = q.submit("C", _ident, "c1")
-        a2 = q.submit("A", _ident, "a2")  # replaces a1, keeps A's turn (before B and C)
+        clock.t = 0.03
+        a2 = q.submit("A", _ident, "a2")  # replaces a1: A's is now the freshest run
+        clock.t = 0.05  # nothing has waited 0.15 s: freshest first
         await asyncio.sleep(0)
-        for key in ("a0", "a2", "b1", "c1"):
+        for key in ("a0", "a2", "c1", "b1"):
             pool.finish(key)
             await asyncio.sleep(0)
             await asyncio.sleep(0)
@@ -64,9 +79,35 @@ def test_a_newer_run_replaces_the_waiting_one_in_its_place_and_sockets_take_turn
         return pool.started, [a1.result.cancelled(), a1.settled.done()], q.replaced, q.served
 
     started, a1_state, replaced, served = asyncio.run(go())
-    assert started == ["a0", "a2", "b1", "c1"]  # a1 never ran; A kept the place it had
+    assert started == ["a0", "a2", "c1", "b1"]  # a1 never ran
     assert a1_state == [True, True]
     assert replaced == 1 and served == 4
+
+
+def test_a_run_that_waited_stale_after_is_served_before_fresher_ones_oldest_first() -> None:
+    async def go() -> list[Any]:
+        pool = Gate()
+        clock = Clock()
+        q = StreamQueue(pool, depth=1, stale_after=0.15, clock=clock)
+        q.submit("A", _ident, "a0")  # runs at once
+        q.submit("B", _ident, "b0")  # t = 0: B stopped sending after this (the end of a drag)
+        clock.t = 0.05
+        q.submit("C", _ident, "c0")
+        clock.t = 0.10
+        q.submit("D", _ident, "d0")
+        clock.t = 0.16  # b0 has waited 0.16 s, c0 0.11 s: b0 first, then the freshest (d0)
+        for key in ("a0", "b0", "d0", "c0"):
+            pool.finish(key)
+            for _ in range(3):
+                await asyncio.sleep(0)
+        return pool.started
+
+    assert asyncio.run(go()) == ["a0", "b0", "d0", "c0"]
+
+
+def test_the_line_refuses_a_stale_after_of_zero() -> None:
+    with pytest.raises(ValueError, match="stale_after"):
+        StreamQueue(Gate(), depth=1, stale_after=0.0)
 
 
 def test_the_line_keeps_at_most_depth_runs_in_the_pool() -> None:
@@ -76,10 +117,12 @@ def test_the_line_keeps_at_most_depth_runs_in_the_pool() -> None:
         tickets = [q.submit(k, _ident, k) for k in range(8)]
         await asyncio.sleep(0)
         seen = [len(pool.started)]
-        for k in range(8):
+        for i in range(8):  # finish the runs in the order they were served
+            k = pool.started[i]
             pool.finish(k)
             await tickets[k].result
             seen.append(q.in_pool)
+        assert sorted(pool.started) == list(range(8))
         return seen
 
     seen = asyncio.run(go())
@@ -109,26 +152,33 @@ def test_a_caller_that_gives_up_leaves_no_run_behind() -> None:
 def test_a_run_superseded_while_it_computed_refunds_its_turn_but_never_twice_in_a_row() -> None:
     async def go() -> tuple[list[Any], list[bool], int]:
         pool = Gate()
-        q = StreamQueue(pool, depth=1)
+        clock = Clock()
+        q = StreamQueue(pool, depth=1, stale_after=0.15, clock=clock)
         a0 = q.submit("A", _ident, "a0")  # served at once
         b0 = q.submit("B", _ident, "b0")
+        clock.t = 0.01
         q.submit("C", _ident, "c0")
         await asyncio.sleep(0)
         pool.finish("a0")
-        await a0.settled  # b0 takes the worker
+        await a0.settled  # c0, the freshest, takes the worker
         # a0 was superseded while it computed (never delivered): its turn was wasted, so A's
-        # next run goes to the head of the line, before C, which had been waiting
+        # next run goes to the head of the line, before B, which has been waiting
+        clock.t = 0.02
         a1 = q.submit("A", _ident, "a1", after=a0)
-        pool.finish("b0")
-        await b0.settled  # a1 takes the worker
+        pool.finish("c0")
+        await asyncio.sleep(0)
+        await asyncio.sleep(0)  # a1 takes the worker
+        clock.t = 0.03
         q.submit("D", _ident, "d0")
         pool.finish("a1")
-        await a1.settled  # c0 takes the worker
-        # a1 was wasted too, but it was itself a refund: a2 waits its turn behind D
+        await a1.settled  # d0, the freshest, takes the worker
+        # a1 was wasted too, but it was itself a refund: a2 is an ordinary run (the freshest)
+        clock.t = 0.04
         a2 = q.submit("A", _ident, "a2", after=a1)
-        for k in ("c0", "d0", "a2"):
+        for k in ("d0", "a2", "b0"):
             pool.finish(k)
         await a2.settled
+        await b0.settled
         a2.delivered = True  # a run its client got refunds nothing
         a3 = q.submit("A", _ident, "a3", after=a2)
         pool.finish("a3")
@@ -136,7 +186,7 @@ def test_a_run_superseded_while_it_computed_refunds_its_turn_but_never_twice_in_
         return pool.started, [a1.front, a2.front, a3.front], q.refunded
 
     started, fronts, refunded = asyncio.run(go())
-    assert started == ["a0", "b0", "a1", "c0", "d0", "a2", "a3"]
+    assert started == ["a0", "c0", "a1", "d0", "a2", "b0", "a3"]
     assert fronts == [True, False, False] and refunded == 1
 
 
