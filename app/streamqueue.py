@@ -97,11 +97,9 @@ class StreamQueue:
 
         ``after``: the run this one supersedes. If that run was served (it got a worker) but
         never delivered, its turn was spent on a result nobody will see: this run takes the
-        head of the line instead of the back. Without that refund an overloaded line feeds
-        itself: a run that waited most of a client's interval is likely superseded while it
-        computes, its successor waits a whole turn again, and so on (measured: 100 clients,
-        17 % of the computed runs thrown away, 69-81 % completed). Never twice in a row, so a
-        client sending faster than its runs finish gains at most one extra turn in two."""
+        head of the line (served round robin, that refund alone took a class of 100 from
+        69-81 % to 79-95 % completed). Never twice in a row, so a client sending faster than
+        its runs finish gains at most one extra turn in two."""
         loop = asyncio.get_running_loop()
         front = (after is not None and after.running is not None and not after.delivered
                  and not after.front)
