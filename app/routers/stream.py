@@ -6,7 +6,6 @@ import asyncio
 import contextlib
 import logging
 import uuid
-from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -185,17 +184,12 @@ class Stream:
             if t is not None and t.running is not None and not t.settled.done():
                 await asyncio.shield(t.settled)
             # validation, simulation and encoding all happen in a worker process
-            # (app/workers.py), reached through the fair line of app/streamqueue.py
-            for attempt in (1, 2):
-                ticket = self.procs.streams.submit(self, stream_task, scenario, run_id,
-                                                   chunk, fmt, after=prev)
-                self.inflight = ticket
-                try:
-                    out = await ticket.result
-                    break
-                except BrokenProcessPool:  # a worker died under it: once more on the new pool
-                    if attempt == 2:
-                        raise
+            # (app/workers.py), reached through the fair line of app/streamqueue.py; a worker
+            # that dies under the run is replaced and the run retried by SimPool.run
+            ticket = self.procs.streams.submit(self, stream_task, scenario, run_id, chunk, fmt,
+                                               after=prev)
+            self.inflight = ticket
+            out = await ticket.result
             if isinstance(out, StreamError):
                 await self.error(run_id, out.detail, out.field)
                 ticket.delivered = True  # its answer reached the client (see StreamQueue.submit)

@@ -23,6 +23,17 @@ async def collect(ws, run_id, timeout=30.0):
                 return frames
 
 
+async def collect_raw(ws, timeout=30.0):
+    """One run's messages as received (text or binary frames) until its done/error."""
+    raw = []
+    async with asyncio.timeout(timeout):
+        while True:
+            m = await ws.recv()
+            raw.append(m)
+            if isinstance(m, str) and json.loads(m)["type"] in ("done", "error"):
+                return raw
+
+
 def assemble(frames, run_id):
     chunks = [f for f in frames if f["type"] == "chunk" and f["id"] == run_id]
     out = {name: [] for name in SIGNALS}
@@ -233,13 +244,7 @@ def test_binary_stream_equals_json_stream_and_simulate(server):
     async def go():
         async with websockets.connect(f"{server.ws_url}/api/v1/stream?tab=bin1") as ws:
             await ws.send(json.dumps({"type": "run", "id": "b", "scenario": scenario, "format": "binary"}))
-            raw = []
-            async with asyncio.timeout(30):
-                while True:
-                    m = await ws.recv()
-                    raw.append(m)
-                    if isinstance(m, str) and json.loads(m)["type"] in ("done", "error"):
-                        break
+            raw = await collect_raw(ws)
             await ws.send(json.dumps({"type": "run", "id": "j", "scenario": scenario}))
             return raw, await collect(ws, "j")
 
@@ -308,13 +313,7 @@ def test_a_run_may_ask_for_its_chunk_size(server):
         async with websockets.connect(f"{server.ws_url}/api/v1/stream?tab=chunk1") as ws:
             await ws.send(json.dumps({"type": "run", "id": "one", "scenario": scenario,
                                       "format": "binary", "chunk": 4096}))
-            raw = []
-            async with asyncio.timeout(30):
-                while True:
-                    m = await ws.recv()
-                    raw.append(m)
-                    if isinstance(m, str) and json.loads(m)["type"] in ("done", "error"):
-                        break
+            raw = await collect_raw(ws)
             await ws.send(json.dumps({"type": "run", "id": "j", "scenario": scenario, "chunk": 500}))
             jframes = await collect(ws, "j")
             bad = []
