@@ -11,7 +11,7 @@ import viser
 
 from flexarm_core import MODEL_DEFLECTION_LIMIT, beam_shape
 
-from .viser_internals import client_alive
+from .viser_internals import client_alive, set_position, set_wxyz
 
 __all__ = ["CAMERA_PRESETS", "MAX_SCALE", "REST_POSE", "ClientScene", "Pose", "build_shared_scene",
            "clock_text", "make_pose"]
@@ -179,16 +179,20 @@ class ClientScene:
 
     def apply(self, pose: Pose) -> None:
         """One frame: this client's changed values in one atomic window. Unchanged values are
-        skipped here with a cheap tuple compare (viser's own check costs an np.allclose each),
-        so a held frame or a constant reference costs nothing."""
+        skipped here with an exact tuple compare, so a held frame or a constant reference costs
+        nothing; a changed pose is sent however small the change (viser's setters would drop
+        one within np.allclose, and the arm would end short of its final sample)."""
         with self.client.atomic():
             if pose.hub_wxyz != self._hub_wxyz:
-                self.hub.wxyz = self._hub_wxyz = pose.hub_wxyz
-            self.beam.points = pose.beam  # viser skips an unchanged array
+                set_wxyz(self.hub, pose.hub_wxyz)
+                self._hub_wxyz = pose.hub_wxyz
+            self.beam.points = pose.beam  # viser skips an exactly unchanged array (array_equal)
             if pose.tip != self._tip:
-                self.tip.position = self._tip = pose.tip
+                set_position(self.tip, pose.tip)
+                self._tip = pose.tip
             if pose.ghost_visible and pose.ref_wxyz != self._ref_wxyz:
-                self.ghost.wxyz = self._ref_wxyz = pose.ref_wxyz
+                set_wxyz(self.ghost, pose.ref_wxyz)
+                self._ref_wxyz = pose.ref_wxyz
             clock = clock_text(pose.t, pose.scale)
             if clock != self._clock:
                 self.clock.text = self._clock = clock
@@ -200,8 +204,8 @@ class ClientScene:
                 self.tip_radius = pose.tip_radius
             if pose.length != self.length:
                 self.ghost_beam.dimensions = (pose.length, 0.008, 0.004)
-                self.ghost_beam.position = (pose.length / 2, 0.0, 0.0)
-                self.ghost_tip.position = (pose.length, 0.0, 0.0)
+                set_position(self.ghost_beam, (pose.length / 2, 0.0, 0.0))
+                set_position(self.ghost_tip, (pose.length, 0.0, 0.0))
                 self.length = pose.length
 
     def set_camera(self, preset: str, seq: int) -> None:

@@ -5,9 +5,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import viser
+from viser import _messages
 
-__all__ = ["client_alive", "connection_headers", "connection_of", "connection_path", "websock_server"]
+__all__ = ["client_alive", "connection_headers", "connection_of", "connection_path", "set_position",
+           "set_wxyz", "websock_server"]
 
 
 def websock_server(server: viser.ViserServer) -> Any:
@@ -48,3 +51,28 @@ def connection_headers(ws: Any, conn: Any) -> Any:
     """The handshake request headers of ``conn`` (case-insensitive; None if unknown)."""
     request = getattr(connection_of(ws, conn), "request", None)
     return getattr(request, "headers", None)
+
+
+def set_wxyz(node: Any, wxyz: tuple[float, float, float, float]) -> None:
+    """``node.wxyz = wxyz``, sent even when within ``np.allclose`` of the last value: viser's
+    setter drops such a change (rtol 1e-5), so a run's final hub angle (5e-6 rad from the sample
+    before it) never reached the client and the arm ended one sample short. The caller skips
+    values that are exactly unchanged."""
+    _set_exact(node, "wxyz", wxyz, lambda impl, v: _messages.SetOrientationMessage(impl.name, v))
+
+
+def set_position(node: Any, position: tuple[float, float, float]) -> None:
+    """``node.position = position``, sent even when within ``np.allclose`` (see set_wxyz)."""
+    _set_exact(node, "position", position,
+               lambda impl, v: _messages.SetPositionMessage(impl.name, v))
+
+
+def _set_exact(node: Any, attr: str, value: tuple[float, ...], message: Any) -> None:
+    impl = getattr(node, "_impl", None)
+    current = getattr(impl, attr, None)
+    queue = getattr(getattr(impl, "api", None), "_queue_scene_message", None)
+    if not isinstance(current, np.ndarray) or current.shape != (len(value),) or queue is None:
+        raise RuntimeError(f"viser changed: cannot set a node's {attr} exactly")
+    v = tuple(float(x) for x in value)
+    current[:] = v  # what viser's own setter stores: its later compares start from here
+    queue(message(impl, v))

@@ -17,6 +17,7 @@ import pytest
 
 from app.viewer import ArmViewer
 from app.viewer.commands import view_command
+from app.viewer.playback import make_run, run_pose
 from app.viewer.scene import CAMERA_PRESETS, clock_text
 from tests.support.servers import viewer_app
 from tests.support.viser_client import ViserTestClient, hub_angle
@@ -98,6 +99,44 @@ def test_seek_shows_the_nearest_sample_drawn_at_scale(live: tuple[ArmViewer, str
             assert viewer.replay(tab)
             await c.wait_for(lambda: shown(c)[0] < 0.4, 30, "replay from the start")
             await c.wait_for(lambda: shown(c)[0] == 1.0, 30, "replay to the end")
+        finally:
+            await c.close()
+
+    asyncio.run(asyncio.wait_for(go(), 120))
+
+
+def test_a_change_below_visers_tolerance_still_reaches_the_client(live: tuple[ArmViewer, str, int]) -> None:
+    """The last two samples of a settled run differ by a few microradians: viser's own setters
+    drop a change within np.allclose (rtol 1e-5), which left the arm one sample short of its
+    final frame. Every changed pose goes out exactly: hub, tip and reference."""
+    viewer, _, port = live
+    tab = secrets.token_urlsafe(9)
+    n = 101
+    t = np.linspace(0.0, 0.2, n)
+    theta_m = np.full(n, 0.8)
+    theta_m[-1] += 4e-6
+    theta_t = theta_m - 0.01
+    theta_t[-1] -= 3e-6  # the tip angle (and so the tip's position) changes a little too
+    ref = np.ones(n)
+    ref[-1] += 2e-6
+
+    def exactly(c: ViserTestClient, i: int) -> bool:
+        hub, ghost, tip = c.own("/arm"), c.own("/ghost"), c.own("/arm/tip")
+        if hub is None or ghost is None or tip is None:
+            return False
+        pose = run_pose(make_run(t, theta_m, theta_t, ref, 0.03, 0.5), i)
+        return (tuple(hub.wxyz) == pose.hub_wxyz and tuple(ghost.wxyz) == pose.ref_wxyz
+                and tuple(tip.position) == pose.tip)
+
+    async def go() -> None:
+        c = await client(port, tab)
+        try:
+            viewer.play(tab, t, theta_m, theta_t, ref)
+            assert viewer.seek(tab, float(t[-2]))
+            await c.wait_for(lambda: exactly(c, n - 2), 30, "the sample before the last")
+            assert viewer.seek(tab, float(t[-1]))
+            await c.wait_for(lambda: exactly(c, n - 1), 30, "the last sample, exactly")
+            assert abs(hub_angle(c.own("/arm").wxyz) - theta_m[-1]) < 1e-12  # type: ignore[union-attr]
         finally:
             await c.close()
 
