@@ -7,6 +7,7 @@ import time
 import pytest
 
 from flexarm_core import Scenario, simulate
+from tests.support.waiting import wait_until
 
 
 def wait_done(client, jid, timeout=60.0):
@@ -69,7 +70,7 @@ def test_progress_and_cancel(client):
         },
     )
     jid = r.json()["id"]
-    time.sleep(0.3)
+    wait_until(lambda: client.get(f"/api/v1/batch/{jid}").json()["done"] > 0, 120, "the job under way")
     mid = client.get(f"/api/v1/batch/{jid}").json()
     assert mid["status"] == "running" and mid["total"] == 10000
     d = client.delete(f"/api/v1/batch/{jid}").json()
@@ -77,7 +78,7 @@ def test_progress_and_cancel(client):
     after = client.get(f"/api/v1/batch/{jid}").json()
     assert after["status"] == "cancelled" and after["done"] < after["total"]
     assert "results" not in after or after["results"] is None
-    time.sleep(0.2)
+    time.sleep(0.2)  # an absence check: no run lands after the cancel
     assert client.get(f"/api/v1/batch/{jid}").json()["done"] == after["done"]  # really stopped
 
 

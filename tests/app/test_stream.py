@@ -10,6 +10,7 @@ import pytest
 import websockets
 
 from flexarm_core import SIGNALS
+from tests.support.waiting import wait_until
 
 
 async def collect(ws, run_id, timeout=30.0):
@@ -20,6 +21,17 @@ async def collect(ws, run_id, timeout=30.0):
             m = json.loads(await ws.recv())
             frames.append(m)
             if m.get("id") == run_id and m["type"] in ("done", "error"):
+                return frames
+
+
+async def until_started(ws, run_id, timeout=30.0):
+    """Frames until the run's ``started`` frame (a run under way, not a guess at how long)."""
+    frames = []
+    async with asyncio.timeout(timeout):
+        while True:
+            m = json.loads(await ws.recv())
+            frames.append(m)
+            if m.get("id") == run_id and m["type"] == "started":
                 return frames
 
 
@@ -77,13 +89,11 @@ def test_latest_run_wins(server):
         async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
             # a realtime run takes 3 s; a second run must cut it short and win
             await ws.send(json.dumps({"type": "run", "id": "slow", "scenario": {}, "pace": "realtime"}))
-            await asyncio.sleep(0.3)
+            before = await until_started(ws, "slow")
             await ws.send(json.dumps({"type": "run", "id": "new", "scenario": {"duration": 1.0}}))
-            t0 = time.monotonic()
-            frames = await collect(ws, "new", timeout=10)
-            return frames, time.monotonic() - t0
+            return before + await collect(ws, "new")
 
-    frames, _ = run(go())
+    frames = run(go())
     # the 3-s realtime run was cut short: it never finishes (a behaviour, not a stopwatch)
     assert not any(f["id"] == "slow" and f["type"] == "done" for f in frames)
     after_new = frames[next(i for i, f in enumerate(frames) if f["id"] == "new") :]
@@ -112,10 +122,9 @@ def test_cancel_stops_a_run(server):
     async def go():
         async with websockets.connect(f"{server.ws_url}/api/v1/stream") as ws:
             await ws.send(json.dumps({"type": "run", "id": "c", "scenario": {}, "pace": "realtime"}))
-            await asyncio.sleep(0.3)
+            frames = await until_started(ws, "c")
             await ws.send(json.dumps({"type": "cancel"}))
-            frames = []
-            async with asyncio.timeout(5):
+            async with asyncio.timeout(30):  # a hang-catcher only
                 while True:
                     m = json.loads(await ws.recv())
                     frames.append(m)
@@ -189,16 +198,11 @@ def test_disconnect_mid_stream_leaves_nothing_running(server):
         for _ in range(5):
             ws = await websockets.connect(f"{server.ws_url}/api/v1/stream")
             await ws.send(json.dumps({"type": "run", "id": "d", "scenario": {}, "pace": "realtime"}))
-            await asyncio.sleep(0.1)
+            await until_started(ws, "d")  # mid-stream: the realtime run takes 3 s
             await ws.close()
 
     run(go())
-    deadline = time.monotonic() + 5
-    while time.monotonic() < deadline:
-        if httpx.get(f"{server.url}/healthz").json()["streams"] == 0:
-            break
-        time.sleep(0.05)
-    assert httpx.get(f"{server.url}/healthz").json()["streams"] == 0
+    wait_until(lambda: httpx.get(f"{server.url}/healthz").json()["streams"] == 0, 60, "no stream left")
     loop = server.app.state.loop
     assert asyncio.run_coroutine_threadsafe(_stream_tasks(), loop).result(5) == 0
 

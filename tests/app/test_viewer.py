@@ -48,6 +48,14 @@ def run(coro: Any, timeout: float = 120.0) -> Any:
     return asyncio.run(asyncio.wait_for(coro, timeout))
 
 
+async def until(pred: Any, what: str, timeout: float = 60.0) -> None:
+    """Poll ``pred`` on the event loop until it holds (a hang-catcher bound, not a figure)."""
+    deadline = time.monotonic() + timeout
+    while not pred():
+        assert time.monotonic() < deadline, f"timed out after {timeout:g} s waiting for {what}"
+        await asyncio.sleep(0.01)
+
+
 def new_tab() -> str:
     return secrets.token_urlsafe(9)
 
@@ -230,7 +238,7 @@ def test_two_tabs_see_only_their_own_arm_and_playback_is_real_time(live: tuple[A
             return hub is not None and abs(hub_angle(hub.wxyz) - r["theta_m"][-1]) < 1e-6
 
         await a.wait_for(settled, 30, "A's hub at the final angle")
-        await asyncio.sleep(0.3)  # anything B would (wrongly) get has time to arrive
+        await asyncio.sleep(0.3)  # an absence check: anything B would (wrongly) get has time to arrive
 
         hub_updates = a.updates("/arm", "SetOrientationMessage", since=t_play, owner=owner_a)
         beam_updates = a.updates("/arm/beam", "SceneNodeUpdateMessage", since=t_play, owner=owner_a)
@@ -283,7 +291,8 @@ def test_reload_shows_the_tabs_last_run_and_replay(live: tuple[ArmViewer, str, i
     async def main() -> None:
         # played while no client is connected: kept for when one connects (the run is over by then)
         viewer.play(tab, r["t"], r["theta_m"], r["theta_t"], r["theta_t_ref"])
-        await asyncio.sleep(0.8)
+        n = r["t"].shape[0]
+        await until(lambda: viewer.shown(tab)["index"] == n - 1, "the run over, unwatched")  # type: ignore[index]
         c = await connect(port, tab)
         assert abs(hub_angle(c.own("/arm").wxyz) - r["theta_m"][-1]) < 1e-6  # type: ignore[union-attr]
         assert abs(tip_angle(c) - r["theta_t"][-1]) < 1e-3
@@ -316,7 +325,7 @@ def test_reload_shows_the_tabs_last_run_and_replay(live: tuple[ArmViewer, str, i
         t_before = time.monotonic()
         viewer.play(tab, *r2.values())
         t_after = time.monotonic()
-        await asyncio.sleep(0.9)
+        await until(lambda: viewer.shown(tab)["t"] >= 0.9, "the run 0.9 s in")  # type: ignore[index]
         t_connect = time.monotonic()
         c3 = await connect(port, tab)
         t_connected = time.monotonic()
@@ -361,7 +370,7 @@ def test_disconnect_mid_playback_leaks_nothing(live: tuple[ArmViewer, str, int])
     assert viewer._server is not None and viewer._server.get_clients() == {}  # viser dropped them too
     assert viewer.stats()["playing"] >= 1  # the run goes on without a client, at no cost
     frames = viewer.stats()["frames"]
-    time.sleep(0.3)
+    time.sleep(0.3)  # an absence check: ten ticks' time
     assert viewer.stats()["frames"] == frames  # nothing rendered for a tab nobody watches
     wait_until(lambda: set(threading.enumerate()) <= threads_before, 30, "no new thread left")
 
