@@ -243,8 +243,8 @@ def test_pin_and_compare(dash: Any) -> None:
 
 
 def test_share_url_restores_the_state(dash: Any, new_page: Any) -> None:
+    prev = dash.last_id()  # before the change: its run may be done before the next call
     dash.page.select_option('select[name="preset"]', "high_friction")
-    prev = dash.last_id()
     dash.wait_run(prev)
     prev = dash.last_id()
     dash.set_slider("controller.outer_pole", 15.5)

@@ -160,8 +160,8 @@ def pdf_pages(data: bytes) -> int:
 
 def test_print_report_fits_one_a4_page(page_factory: Any, lab_server: Any, tmp_path: Path) -> None:  # noqa: F811
     page = open_exercise(page_factory, lab_server.url)
+    prev = page.evaluate("window.__lastUpdate.id")  # before the change: its run may be quick
     set_slider(page, "controller.outer_pole", 12.0)
-    prev = page.evaluate("window.__lastUpdate.id")
     wait_run(page, prev)
     page.emulate_media(media="print")
     report = page.locator("[data-print-report]")
@@ -186,13 +186,15 @@ def test_print_report_fits_one_a4_page(page_factory: Any, lab_server: Any, tmp_p
 
 def test_saved_designs_and_json_import(page_factory: Any, lab_server: Any, tmp_path: Path) -> None:  # noqa: F811
     page = open_exercise(page_factory, lab_server.url)
+    prev = page.evaluate("window.__lastUpdate.id")
     set_slider(page, "controller.outer_pole", 12.0)
-    wait_run(page, page.evaluate("window.__lastUpdate.id"))
+    wait_run(page, prev)
     page.fill('[name="design_name"]', "paper a=12")
     page.click('[data-action="save-design"]')
     page.wait_for_selector('[data-design="paper a=12"]')
+    prev = page.evaluate("window.__lastUpdate.id")
     set_slider(page, "controller.outer_pole", 20.0)
-    wait_run(page, page.evaluate("window.__lastUpdate.id"))
+    wait_run(page, prev)
     # load brings a = 12 back; the list survives a reload (localStorage)
     page.reload(wait_until="load")
     wait_run(page)
