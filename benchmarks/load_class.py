@@ -82,9 +82,13 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
     if mach0 and mach1:
         # the machine is shared: what everything else took meanwhile (it skews the figures)
         busy = mach1[0] - mach0[0]
+        steal = mach1[2] - mach0[2]
+        # steal: a VM's host running someone else on our cores; it takes capacity from the
+        # server as surely as a local process does
         out["machine"] = {"busy_percent_of_one_core": round(100.0 * busy / wall, 1),
-                          "others_percent_of_one_core": round(100.0 * max(0.0, busy - own - srv_cpu)
-                                                              / wall, 1),
+                          "steal_percent_of_one_core": round(100.0 * steal / wall, 1),
+                          "others_percent_of_one_core": round(
+                              100.0 * max(0.0, busy - steal - own - srv_cpu) / wall, 1),
                           "cores": os.cpu_count()}
     server: dict[str, Any] = {}
     if pid:

@@ -105,15 +105,17 @@ def _cpu_one(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime + stime
 
 
-def machine_busy_seconds() -> tuple[float, float] | None:
-    """(busy, total) CPU seconds of the whole machine so far, from /proc/stat."""
+def machine_busy_seconds() -> tuple[float, float, float] | None:
+    """(busy, total, steal) CPU seconds of the whole machine so far, from /proc/stat. Busy
+    includes steal: the time a virtual machine's host gave its cores to someone else."""
     try:
         vals = [int(x) for x in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
     except (OSError, ValueError, IndexError):
         return None
     tick = os.sysconf("SC_CLK_TCK")
     idle = vals[3] + (vals[4] if len(vals) > 4 else 0)  # idle + iowait
-    return (sum(vals) - idle) / tick, sum(vals) / tick
+    steal = vals[7] if len(vals) > 7 else 0
+    return (sum(vals) - idle) / tick, sum(vals) / tick, steal / tick
 
 
 # ------------------------------------------------------------------------------ clients
