@@ -13,26 +13,20 @@ from flexarm_core import SIGNALS
 from tests.support.waiting import wait_until
 
 
-async def collect(ws, run_id, timeout=30.0):
-    """Frames of one run until done/error (frames of other ids are returned too)."""
+async def collect(ws, run_id, timeout=30.0, until=("done", "error")):
+    """Frames until one of the run's ``until`` frames (frames of other ids are returned too)."""
     frames = []
     async with asyncio.timeout(timeout):
         while True:
             m = json.loads(await ws.recv())
             frames.append(m)
-            if m.get("id") == run_id and m["type"] in ("done", "error"):
+            if m.get("id") == run_id and m["type"] in until:
                 return frames
 
 
-async def until_started(ws, run_id, timeout=30.0):
+async def until_started(ws, run_id):
     """Frames until the run's ``started`` frame (a run under way, not a guess at how long)."""
-    frames = []
-    async with asyncio.timeout(timeout):
-        while True:
-            m = json.loads(await ws.recv())
-            frames.append(m)
-            if m.get("id") == run_id and m["type"] == "started":
-                return frames
+    return await collect(ws, run_id, until=("started",))
 
 
 async def collect_raw(ws, timeout=30.0):

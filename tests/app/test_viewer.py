@@ -28,7 +28,7 @@ import websockets.asyncio.client
 from app.viewer import ArmViewer
 from tests.support.servers import viewer_app
 from tests.support.viser_client import SUBPROTOCOL, ViserTestClient, hub_angle, tip_angle
-from tests.support.waiting import wait_until
+from tests.support.waiting import wait_until, wait_until_async
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -46,14 +46,6 @@ def live() -> Iterator[tuple[ArmViewer, str, int]]:
 
 def run(coro: Any, timeout: float = 120.0) -> Any:
     return asyncio.run(asyncio.wait_for(coro, timeout))
-
-
-async def until(pred: Any, what: str, timeout: float = 60.0) -> None:
-    """Poll ``pred`` on the event loop until it holds (a hang-catcher bound, not a figure)."""
-    deadline = time.monotonic() + timeout
-    while not pred():
-        assert time.monotonic() < deadline, f"timed out after {timeout:g} s waiting for {what}"
-        await asyncio.sleep(0.01)
 
 
 def new_tab() -> str:
@@ -292,7 +284,7 @@ def test_reload_shows_the_tabs_last_run_and_replay(live: tuple[ArmViewer, str, i
         # played while no client is connected: kept for when one connects (the run is over by then)
         viewer.play(tab, r["t"], r["theta_m"], r["theta_t"], r["theta_t_ref"])
         n = r["t"].shape[0]
-        await until(lambda: viewer.shown(tab)["index"] == n - 1, "the run over, unwatched")  # type: ignore[index]
+        await wait_until_async(lambda: viewer.shown(tab)["index"] == n - 1, 60, "the run over, unwatched")  # type: ignore[index]
         c = await connect(port, tab)
         assert abs(hub_angle(c.own("/arm").wxyz) - r["theta_m"][-1]) < 1e-6  # type: ignore[union-attr]
         assert abs(tip_angle(c) - r["theta_t"][-1]) < 1e-3
@@ -325,7 +317,7 @@ def test_reload_shows_the_tabs_last_run_and_replay(live: tuple[ArmViewer, str, i
         t_before = time.monotonic()
         viewer.play(tab, *r2.values())
         t_after = time.monotonic()
-        await until(lambda: viewer.shown(tab)["t"] >= 0.9, "the run 0.9 s in")  # type: ignore[index]
+        await wait_until_async(lambda: viewer.shown(tab)["t"] >= 0.9, 60, "the run 0.9 s in")  # type: ignore[index]
         t_connect = time.monotonic()
         c3 = await connect(port, tab)
         t_connected = time.monotonic()

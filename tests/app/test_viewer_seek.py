@@ -120,11 +120,14 @@ def test_a_change_below_visers_tolerance_still_reaches_the_client(live: tuple[Ar
     ref = np.ones(n)
     ref[-1] += 2e-6
 
+    kept = make_run(t, theta_m, theta_t, ref, 0.03, 0.5)
+    poses = {i: run_pose(kept, i) for i in (n - 2, n - 1)}
+
     def exactly(c: ViserTestClient, i: int) -> bool:
         hub, ghost, tip = c.own("/arm"), c.own("/ghost"), c.own("/arm/tip")
         if hub is None or ghost is None or tip is None:
             return False
-        pose = run_pose(make_run(t, theta_m, theta_t, ref, 0.03, 0.5), i)
+        pose = poses[i]
         return (tuple(hub.wxyz) == pose.hub_wxyz and tuple(ghost.wxyz) == pose.ref_wxyz
                 and tuple(tip.position) == pose.tip)
 

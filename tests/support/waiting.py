@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import time
 from collections.abc import Callable
 from typing import Any
@@ -15,6 +16,14 @@ def wait_until(pred: Callable[[], Any], timeout: float, what: str, step: float =
     while not pred():
         assert time.monotonic() < deadline, f"timed out after {timeout:g} s waiting for {what}"
         time.sleep(step)
+
+
+async def wait_until_async(pred: Callable[[], Any], timeout: float, what: str, step: float = 0.01) -> None:
+    """``wait_until`` on an event loop: polls without blocking it."""
+    deadline = time.monotonic() + timeout
+    while not pred():
+        assert time.monotonic() < deadline, f"timed out after {timeout:g} s waiting for {what}"
+        await asyncio.sleep(step)
 
 
 def healthz(url: str, timeout: float = 2.0) -> dict[str, Any] | None:
