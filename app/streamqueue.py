@@ -6,8 +6,9 @@ so once the pool fell a little behind, a run waited longer than the 100 ms until
 and was withdrawn before it ran (measured: 100 clients at 10 runs/s each, 1.8 % completed).
 
 Here each socket (``key``) has at most one run waiting: a newer run replaces it, and at most
-``depth`` runs are in the pool at a time (one per worker plus one, so no worker idles between
-runs; the pool's own queue stays short, so nothing waits there unreplaceably). The run served
+``depth`` runs are in the pool at a time (as many as its workers take: one computing and one
+queued in each, so no worker idles between runs; nothing waits in the pool unreplaceably
+for longer than one run). The run served
 is always a socket's latest, and the line serves:
 
 1. a refunded turn first: the successor of a run that was superseded while it computed (see
@@ -20,7 +21,8 @@ is always a socket's latest, and the line serves:
    it computed and settled at 69-81 % of runs completed for 100 clients; freshest-first it
    completes 95-98 % (benchmarks/load_class.py, 2-core machine).
 
-Everything here runs on the event loop: no lock, no thread (app/procpool.py).
+Everything here runs on the event loop: no lock, no thread, no task per run (the pool calls
+back with each answer; app/procpool.py).
 """
 
 from __future__ import annotations
@@ -29,27 +31,29 @@ import asyncio
 import functools
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 __all__ = ["Pool", "StreamQueue", "Ticket"]
 
 
 class Pool(Protocol):
-    async def run(self, fn: Any, *args: Any) -> Any: ...
+    def submit(self, fn: Any, args: tuple[Any, ...], done: Callable[[bool, Any], None]) -> Any:
+        """Start ``fn(*args)``; ``done(True, value)`` or ``done(False, exception)`` follows on
+        the event loop, never from inside ``submit``."""
 
 
 @dataclass(eq=False)
 class Ticket:
     """One run in the line. ``result`` is its answer (cancelled if superseded before it ran or
     if the caller gave up); ``settled`` completes once it no longer holds or waits for a worker
-    (done, refused or dropped), whatever happened to ``result``."""
+    (done, refused or dropped), whatever happened to ``result``; ``served``: it got a worker."""
 
     fn: Any
     args: tuple[Any, ...]
     result: asyncio.Future[Any]
     settled: asyncio.Future[None]
-    running: asyncio.Future[Any] | None = field(default=None)
+    served: bool = False
     front: bool = False  # placed at the head of the line (see StreamQueue.submit)
     delivered: bool = False  # its caller sent the whole run (set by the caller)
     born: float = 0.0  # when it was submitted (the line's clock) [s]
@@ -101,7 +105,7 @@ class StreamQueue:
         69-81 % to 79-95 % completed). Never twice in a row, so a client sending faster than
         its runs finish gains at most one extra turn in two."""
         loop = asyncio.get_running_loop()
-        front = (after is not None and after.running is not None and not after.delivered
+        front = (after is not None and after.served and not after.delivered
                  and not after.front)
         t = Ticket(fn, args, loop.create_future(), loop.create_future(), front=front,
                    born=self._now())
@@ -137,21 +141,26 @@ class StreamQueue:
             if t.result.done():  # its caller gave up while it waited
                 _settle(t)
                 continue
-            task = asyncio.ensure_future(self.pool.run(t.fn, *t.args))
-            t.running = task
+            # straight to the pool, its answer straight back (no task in between): under a
+            # class every extra turn of the event loop is a millisecond of a run's latency
+            try:
+                self.pool.submit(t.fn, t.args, functools.partial(self._finished, t))
+            except Exception as e:  # the pool is shut down
+                if not t.result.done():
+                    t.result.set_exception(e)
+                _settle(t)
+                continue
+            t.served = True
             self.in_pool += 1
             self.served += 1
-            task.add_done_callback(functools.partial(self._finished, t))
 
-    def _finished(self, t: Ticket, f: asyncio.Future[Any]) -> None:
+    def _finished(self, t: Ticket, ok: bool, value: Any) -> None:
         self.in_pool -= 1
-        if f.cancelled():
-            t.result.cancel()
-        elif (e := f.exception()) is not None:
-            if not t.result.done():
-                t.result.set_exception(e)
-        elif not t.result.done():
-            t.result.set_result(f.result())
+        if not t.result.done():
+            if ok:
+                t.result.set_result(value)
+            else:
+                t.result.set_exception(value)
         _settle(t)
         self._pump()
 

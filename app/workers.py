@@ -31,7 +31,7 @@ from .cancel import budget_of, run_simulation
 from .errors import validation_payload
 from .frames import decode_chunk
 from .payloads import dumps, encode_stream, result_csv, result_payload
-from .procpool import ProcPool
+from .procpool import Done, ProcPool
 from .schemas import ScenarioModel, to_scenario
 from .settings import Settings
 from .streamqueue import StreamQueue
@@ -204,9 +204,10 @@ class SimPool:
         # children read this from the environment when numpy loads
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
         self._pool = ProcPool(self.processes, _init, (settings,))
-        # stream runs reach the pool through a fair, latest-wins line (one per worker in
-        # flight, plus one so that no worker idles between runs)
-        self.streams = StreamQueue(self, self.processes + 1)
+        # stream runs reach the pool through a fair, latest-wins line; as many in the pool as
+        # it takes calls (one computing and one queued per worker): a run still in the line
+        # can be replaced by its client's next one, a run in a worker cannot
+        self.streams = StreamQueue(self, self.processes * self._pool.pipeline)
 
     @property
     def restarts(self) -> int:
@@ -219,6 +220,26 @@ class SimPool:
 
     def pids(self) -> list[int]:
         return self._pool.pids()
+
+    def submit(self, fn: Any, args: tuple[Any, ...], done: Done) -> None:
+        """`fn(*args)` in a worker, ``done(ok, value)`` on the event loop with its answer
+        (app/procpool.py); a call whose worker died under it runs once more."""
+
+        def first(ok: bool, value: Any) -> None:
+            if not ok and isinstance(value, BrokenProcessPool):
+                try:
+                    self._pool.submit(fn, args, again)
+                except Exception as e:  # shut down meanwhile
+                    done(False, e)
+                return
+            done(ok, value)
+
+        def again(ok: bool, value: Any) -> None:
+            if not ok and isinstance(value, BrokenProcessPool):
+                value = RuntimeError("simulation workers keep dying; try again later")
+            done(ok, value)
+
+        self._pool.submit(fn, args, first)
 
     async def run(self, fn: Any, *args: Any) -> Any:
         """`fn(*args)` in a worker, awaited without blocking the event loop. A call whose

@@ -181,7 +181,7 @@ class Stream:
             # one socket never holds more than one worker of the shared pool
             # (a superseded run still waiting in the line is replaced there)
             t = prev = self.inflight
-            if t is not None and t.running is not None and not t.settled.done():
+            if t is not None and t.served and not t.settled.done():
                 await asyncio.shield(t.settled)
             # validation, simulation and encoding all happen in a worker process
             # (app/workers.py), reached through the fair line of app/streamqueue.py; a worker

@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import asyncio
 import os
+import pathlib
 import signal
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import pytest
@@ -25,20 +27,28 @@ def _pid_and(x: Any) -> tuple[int, Any]:
 
 class Gate:
     """A pool whose calls finish only when the test says so (the order of service is then
-    exactly observable); it records what was started."""
+    exactly observable); it records what was started. Answers come on a later turn of the
+    loop, as the real pool's do."""
 
     def __init__(self) -> None:
         self.started: list[Any] = []
-        self.release: dict[Any, asyncio.Event] = {}
+        self.calls: dict[Any, tuple[Any, tuple[Any, ...], Any]] = {}
+        self.finished: set[Any] = set()
 
-    async def run(self, fn: Any, *args: Any) -> Any:
+    def submit(self, fn: Any, args: tuple[Any, ...], done: Any) -> None:
         self.started.append(args[0])
-        ev = self.release.setdefault(args[0], asyncio.Event())
-        await ev.wait()
-        return fn(*args)
+        self.calls[args[0]] = (fn, args, done)
+        if args[0] in self.finished:
+            self._answer(args[0])
 
     def finish(self, key: Any) -> None:
-        self.release.setdefault(key, asyncio.Event()).set()
+        self.finished.add(key)
+        if key in self.calls:
+            self._answer(key)
+
+    def _answer(self, key: Any) -> None:
+        fn, args, done = self.calls.pop(key)
+        asyncio.get_running_loop().call_soon(done, True, fn(*args))
 
 
 def _ident(x: Any) -> Any:
@@ -219,3 +229,102 @@ def test_worker_processes_answer_and_a_dead_idle_worker_is_replaced() -> None:
         procs = [w.proc for w in pool._all]
         pool.shutdown()
     assert procs and all(not p.is_alive() for p in procs)  # stopped by closing their sockets
+
+
+def _wait_for(path: str, x: Any) -> tuple[int, Any]:
+    """A call that holds its worker until the test creates ``path`` (no clock involved)."""
+    import time
+
+    while not pathlib.Path(path).exists():
+        time.sleep(0.005)
+    return os.getpid(), x
+
+
+def _touch(path: str) -> str:
+    pathlib.Path(path).write_text("ran")
+    return path
+
+
+def _blob(n: int) -> bytes:
+    return bytes(range(256)) * (n // 256) + bytes(n % 256)
+
+
+async def _until(cond: Any) -> None:
+    for _ in range(60_000):  # bounded: the test's own timeout fires long before
+        if cond():
+            return
+        await asyncio.sleep(0.001)
+    raise AssertionError("condition never held")
+
+
+@pytest.mark.timeout(300)
+def test_a_busy_worker_holds_one_more_call_and_a_call_cancelled_before_it_was_sent_never_runs(
+        tmp_path: Any) -> None:
+    pool = ProcPool(1, _no_init, (), pipeline=2)
+    pool.start(timeout=240)
+    gate, side = str(tmp_path / "go"), str(tmp_path / "side-effect")
+    try:
+        async def go() -> tuple[list[int], list[Any], bool]:
+            a = asyncio.ensure_future(pool.run(_wait_for, gate, "a"))
+            b = asyncio.ensure_future(pool.run(_pid_and, "b"))
+            c = asyncio.ensure_future(pool.run(_touch, side))
+            await asyncio.sleep(0)  # the three calls are submitted
+            w = pool._ready[0]
+            # a computes, b is queued in the worker's socket, c waits in the parent
+            shape = [len(w.pending), len(pool._waiting)]
+            c.cancel()
+            with pytest.raises(asyncio.CancelledError):
+                await c
+            pathlib.Path(gate).touch()
+            outs = [await a, await b, await pool.run(_pid_and, "d")]
+            return shape, [x for _, x in outs], pathlib.Path(side).exists()
+
+        shape, outs, ran = asyncio.run(go())
+        assert shape == [2, 1]
+        assert outs == ["a", "b", "d"]  # in order; d took the place c never used
+        assert not ran  # c was cancelled before it reached the worker: it never ran
+    finally:
+        pool.shutdown()
+
+
+@pytest.mark.timeout(300)
+def test_answers_in_shared_memory_and_those_larger_than_a_slot_inline_come_back_whole() -> None:
+    pool = ProcPool(1, _no_init, (), pipeline=2, slot_bytes=64 << 10)
+    pool.start(timeout=240)
+    sizes = [10, 70_000, 65_000, 3 << 20, 1, 64 << 10]  # around and far past the 64 KiB slot
+    try:
+        async def go() -> list[bytes]:
+            return list(await asyncio.gather(*(pool.run(_blob, n) for n in sizes)))
+
+        outs = asyncio.run(go())
+        assert [len(o) for o in outs] == sizes
+        assert all(o == _blob(n) for o, n in zip(outs, sizes, strict=True))
+        if hasattr(os, "memfd_create"):  # Linux: the slots are in use
+            assert pool.slot_bytes == 64 << 10
+    finally:
+        pool.shutdown()
+
+
+@pytest.mark.timeout(300)
+def test_a_worker_killed_under_two_calls_fails_both_and_is_replaced(tmp_path: Any) -> None:
+    pool = ProcPool(1, _no_init, (), pipeline=2)
+    pids = pool.start(timeout=240)
+    try:
+        async def go() -> tuple[list[str], Any]:
+            a = asyncio.ensure_future(pool.run(_wait_for, str(tmp_path / "never"), "a"))
+            b = asyncio.ensure_future(pool.run(_pid_and, "b"))
+            await _until(lambda: bool(pool._ready) and len(pool._ready[0].pending) == 2)
+            os.kill(pids[0], signal.SIGKILL)
+            errs = []
+            for t in (a, b):
+                with pytest.raises(BrokenProcessPool) as e:
+                    await t
+                errs.append(str(e.value))
+            await _until(lambda: len(pool.pids()) == 1 and pool.pids() != pids and bool(pool._ready))
+            return errs, await pool.run(_pid_and, "after")
+
+        errs, (pid, x) = asyncio.run(go())
+        assert len(errs) == 2 and all("died" in e for e in errs)
+        assert x == "after" and pid != pids[0] and pool.restarts == 1
+    finally:
+        pool.shutdown()
