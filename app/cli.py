@@ -130,6 +130,12 @@ def serve(
                             ws_per_message_deflate=settings.ws_deflate,
                             timeout_graceful_shutdown=math.ceil(settings.shutdown_grace))
     exit_after = settings.shutdown_grace + 4.0
+    # the event loop shares the GIL with the 3D view's playback thread (CPU-bound ~10 ms per
+    # 33-ms tick with 30 tabs): every socket call releases the GIL, and getting it back waited
+    # up to the switch interval (5 ms by default) behind a tick. 0.5 ms: a class of 100
+    # completed 76 / 89 % of its runs against 65 / 85 % at 5 ms (benchmarks/load_class.py,
+    # pairs run back to back on the 2-core VM)
+    sys.setswitchinterval(5e-4)
 
     class Server(uvicorn.Server):
         def handle_exit(self, sig: int, frame: Any) -> None:

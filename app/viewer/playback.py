@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from .scene import BEAM_POINTS, REST_POSE, ClientScene, Pose, make_pose
+from .viser_internals import one_wakeup
 
 __all__ = ["Run", "Tab", "Work", "due", "make_run", "pose_key", "push", "run_pose"]
 
@@ -254,18 +255,19 @@ def due(tabs: dict[str, Tab], active: set[str], now: float) -> list[Work]:
 
 
 def push(work: list[Work]) -> int:
-    """Send one tick's poses (outside the lock); the number of client frames pushed."""
+    """Send one tick's poses (outside the lock); the number of client frames pushed. The whole
+    tick is one atomic window per client, flushed with one wake-up of viser's loop."""
     pushed = 0
-    for w in work:
-        pose = REST_POSE if w.run is None else run_pose(w.run, w.sample, w.scale)
-        for scene in w.scenes:
-            if not scene.alive():  # disconnected under us: its callback drops it
-                continue
-            try:
-                scene.apply(pose)
-                if w.camera is not None and scene.camera_seq != w.camera_seq:
-                    scene.set_camera(w.camera, w.camera_seq)
-                pushed += 1
-            except Exception:  # a client torn down under us
-                pass
+    live = [[sc for sc in w.scenes if sc.alive()] for w in work]  # the gone: their callback drops them
+    with one_wakeup(sc.client for scenes in live for sc in scenes):
+        for w, scenes in zip(work, live, strict=True):
+            pose = REST_POSE if w.run is None else run_pose(w.run, w.sample, w.scale)
+            for scene in scenes:
+                try:
+                    scene.apply(pose)
+                    if w.camera is not None and scene.camera_seq != w.camera_seq:
+                        scene.set_camera(w.camera, w.camera_seq)
+                    pushed += 1
+                except Exception:  # a client torn down under us
+                    pass
     return pushed

@@ -3,14 +3,16 @@ pyproject.toml). Each helper fails loudly or degrades safely if viser changes un
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterable, Iterator
 from typing import Any
 
 import numpy as np
 import viser
 from viser import _messages
 
-__all__ = ["client_alive", "connection_headers", "connection_of", "connection_path", "set_position",
-           "set_wxyz", "websock_server"]
+__all__ = ["client_alive", "connection_headers", "connection_of", "connection_path", "one_wakeup",
+           "set_position", "set_wxyz", "websock_server"]
 
 
 def websock_server(server: viser.ViserServer) -> Any:
@@ -76,3 +78,44 @@ def _set_exact(node: Any, attr: str, value: tuple[float, ...], message: Any) -> 
     v = tuple(float(x) for x in value)
     current[:] = v  # what viser's own setter stores: its later compares start from here
     queue(message(impl, v))
+
+
+@contextlib.contextmanager
+def one_wakeup(clients: Iterable[viser.ClientHandle]) -> Iterator[None]:
+    """One atomic window over every client in ``clients``, closed with a single wake-up of
+    viser's event loop. Each ``client.atomic()`` ends with its own ``call_soon_threadsafe``
+    (a write to the loop's self-pipe that wakes viser's thread, which then contends for the GIL
+    with the thread still pushing): 30 tabs took 30 of them per playback tick, and the server's
+    event loop waited behind both threads (issue 13). Windows nested inside this one (each
+    scene's own ``atomic()``) do not flush."""
+    buffers = []
+    for c in clients:
+        conn = getattr(c, "_websock_connection", None)
+        buf = conn.get_message_buffer() if conn is not None else None
+        if buf is None or not all(hasattr(buf, a) for a in
+                                  ("atomic_start", "buffer_lock", "atomic_counter", "event_loop",
+                                   "message_event")):
+            raise RuntimeError("viser changed: cannot group clients' atomic windows")
+        buffers.append(buf)
+    started = []
+    try:
+        for b in buffers:
+            b.atomic_start()
+            started.append(b)
+        yield
+    finally:
+        wake: dict[Any, list[Any]] = {}
+        for b in started:
+            with b.buffer_lock:
+                b.atomic_counter -= 1
+                flush = b.atomic_counter == 0
+            if flush:
+                wake.setdefault(b.event_loop, []).append(b.message_event)
+        for loop, events in wake.items():
+            with contextlib.suppress(RuntimeError):  # a closed loop: nothing to wake
+                loop.call_soon_threadsafe(_set_all, events)
+
+
+def _set_all(events: list[Any]) -> None:
+    for e in events:
+        e.set()

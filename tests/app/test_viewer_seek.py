@@ -19,6 +19,7 @@ from app.viewer import ArmViewer
 from app.viewer.commands import view_command
 from app.viewer.playback import make_run, run_pose
 from app.viewer.scene import CAMERA_PRESETS, clock_text
+from app.viewer.viser_internals import one_wakeup
 from tests.support.servers import viewer_app
 from tests.support.viser_client import ViserTestClient, hub_angle
 
@@ -223,3 +224,56 @@ def test_bad_view_commands_name_their_field(msg: dict[str, Any], field: str) -> 
 def test_clock_says_when_the_bend_is_exaggerated() -> None:
     assert clock_text(1.234, 1.0) == "t = 1.234 s"
     assert clock_text(0.5, 10.0) == "t = 0.500 s · bend ×10 (exaggerated)"
+
+
+class _CountingLoop:
+    """viser's event loop, counting the wake-ups (call_soon_threadsafe) sent to it."""
+
+    def __init__(self, loop: Any) -> None:
+        self.loop, self.wakeups = loop, 0
+
+    def call_soon_threadsafe(self, *args: Any) -> Any:
+        self.wakeups += 1
+        return self.loop.call_soon_threadsafe(*args)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.loop, name)
+
+
+def test_a_tick_for_many_clients_wakes_visers_loop_once(live: tuple[ArmViewer, str, int]) -> None:
+    """Each client's own atomic window ends with a wake-up of viser's thread, which then fights
+    the pushing thread for the GIL; a playback tick groups every client's window and wakes the
+    loop once. Every client still gets its pose."""
+    viewer, _, port = live
+    tabs = [secrets.token_urlsafe(9) for _ in range(3)]
+    r = a_run()
+    run = make_run(r["t"], r["theta_m"], r["theta_t"], r["theta_t_ref"], 0.03, 0.5)
+    pose = run_pose(run, 400)
+
+    async def go() -> tuple[int, list[float]]:
+        cs = [await client(port, tab) for tab in tabs]
+        try:
+            scenes = [sc for tab in tabs for sc in viewer._tabs[tab].clients.values()]
+            assert len(scenes) == 3
+            bufs = [sc.client._websock_connection.get_message_buffer() for sc in scenes]
+            counting = _CountingLoop(bufs[0].event_loop)
+            for b in bufs:
+                b.event_loop = counting  # type: ignore[assignment]
+            try:
+                with one_wakeup(sc.client for sc in scenes):
+                    for sc in scenes:
+                        sc.apply(pose)  # each apply opens (and closes) its own window inside
+            finally:
+                for b in bufs:
+                    b.event_loop = counting.loop
+            for c in cs:
+                await c.wait_for(lambda c=c: c.own("/arm") is not None
+                                 and tuple(c.own("/arm").wxyz) == pose.hub_wxyz, 30, "the pose")
+            return counting.wakeups, [hub_angle(c.own("/arm").wxyz) for c in cs]  # type: ignore[union-attr]
+        finally:
+            for c in cs:
+                await c.close()
+
+    wakeups, angles = asyncio.run(asyncio.wait_for(go(), 120))
+    assert wakeups == 1
+    assert all(abs(a - r["theta_m"][400]) < 1e-9 for a in angles)
