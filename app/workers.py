@@ -27,6 +27,7 @@ from pydantic import ValidationError
 
 from flexarm_core import Scenario, ScenarioError, batch_metrics, modal_beam, simulate
 
+from .armrun import BEAM_POINTS, Run, finite_prefix, make_run
 from .cancel import budget_of, run_simulation
 from .errors import validation_payload
 from .frames import decode_chunk
@@ -52,41 +53,29 @@ class StreamRun:
         ``started`` (JSON), the chunks (JSON text or app.frames binary), ``done`` (JSON).
     binary : bool
         Whether the chunk frames are binary websocket messages.
-    t, theta_m, theta_t, theta_t_ref : ndarray or None
-        Sample times [s], hub, tip and tip-reference angles [rad], for the tab's 3D arm and the
-        realtime pace; None in a binary run (read them with `series`).
-    tip_mass, length : float
-        Payload [kg] and beam length [m] the 3D arm is drawn with.
-    modal, shapes : ndarray or None
-        The truer arm's modal coordinates (N, n) [m] and its mode shapes on the 3D beam's
-        points (N, BEAM_POINTS) (SPEC 8); None for the paper's one-mode beam.
+    t : ndarray or None
+        Sample times [s], for the realtime pace; None in a binary run (`times` reads them off
+        the frames: they are not sent twice).
+    arm : app.armrun.Run or None
+        The run as the tab's 3D arm plays it (validated, thinned, the truer arm's bend summed),
+        built here so that the event loop only stores it; None if not asked for or if nothing
+        of it is finite.
+    arm_error : str or None
+        Why the 3D arm refused the run (the run's frames still go out).
     """
 
     frames: list[bytes]
     binary: bool
-    t: np.ndarray | None  # None for binary runs: `series` reads them off the frames
-    theta_m: np.ndarray | None
-    theta_t: np.ndarray | None
-    theta_t_ref: np.ndarray | None
-    tip_mass: float
-    length: float
-    modal: np.ndarray | None = None
-    shapes: np.ndarray | None = None
+    t: np.ndarray | None
+    arm: Run | None = None
+    arm_error: str | None = None
 
-    def series(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """t, theta_m, theta_t, theta_t_ref of the run. A binary run's worker does not send
-        them twice (a quarter of what it hands back): they are views into its chunk frames."""
-        if self.t is not None and self.theta_m is not None and self.theta_t is not None \
-                and self.theta_t_ref is not None:
-            return self.t, self.theta_m, self.theta_t, self.theta_t_ref
-        chunks = [decode_chunk(f).signals for f in self.frames[1:-1]]
-        names = ("t", "theta_m", "theta_t", "theta_t_ref")
-        if len(chunks) == 1:
-            return tuple(chunks[0][k] for k in names)  # type: ignore[return-value]
-        if not chunks:
-            empty = np.zeros(0)
-            return empty, empty, empty, empty
-        return tuple(np.concatenate([c[k] for c in chunks]) for k in names)  # type: ignore[return-value]
+    def times(self) -> np.ndarray:
+        """The sample times [s] of the run."""
+        if self.t is not None:
+            return self.t
+        chunks = [decode_chunk(f).signals["t"] for f in self.frames[1:-1]]
+        return np.concatenate(chunks) if chunks else np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -113,25 +102,34 @@ def parse_scenario(raw: Any, settings: Settings) -> Scenario | StreamError:
         return StreamError(f"scenario.{e.field}: {e.message}", f"scenario.{e.field}")
 
 
-def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str) -> StreamRun | StreamError:
-    """Validate, simulate and encode one stream run (in a worker)."""
+def stream_task(raw: Any, run_id: str | int, chunk: int, fmt: str,
+                arm: bool = False) -> StreamRun | StreamError:
+    """Validate, simulate and encode one stream run (in a worker); ``arm``: build the run the
+    tab's 3D arm plays too."""
     assert _settings is not None, "stream_task runs in a SimPool worker"
     sc = parse_scenario(raw, _settings)
     if isinstance(sc, StreamError):
         return sc
     r, frames = encode_stream(sc, run_id, chunk, None, budget_of(_settings), _time_limit(sc),
                               fmt=fmt)
-    modal = shapes = None
-    if r.plant_state is not None:  # the truer arm: the 3D view bends it by its modes
-        from .viewer.scene import BEAM_POINTS
+    played, why = _arm_run(sc, r) if arm else (None, None)
+    return StreamRun(frames, fmt == "binary", None if fmt == "binary" else r.t.copy(), played, why)
 
-        modal = r.modal.copy()
+
+def _arm_run(sc: Scenario, r: Any) -> tuple[Run | None, str | None]:
+    """The finite part of ``r`` as the 3D arm plays it (the truer arm bent by its modes)."""
+    n = finite_prefix(r.t, r.theta_m, r.theta_t, r.theta_t_ref)
+    if n == 0:
+        return None, None
+    modal = shapes = None
+    if r.plant_state is not None:  # the truer arm (SPEC 8): the 3D view bends it by its modes
+        modal = r.modal[:, :n]
         shapes = modal_beam(sc.plant).shapes(np.linspace(0.0, sc.plant.length, BEAM_POINTS))
-    if fmt == "binary":  # the parent reads the four series off the frames (StreamRun.series)
-        return StreamRun(frames, True, None, None, None, None, sc.plant.tip_mass,
-                         sc.plant.length, modal, shapes)
-    return StreamRun(frames, False, r.t.copy(), r.theta_m.copy(), r.theta_t.copy(),
-                     r.theta_t_ref.copy(), sc.plant.tip_mass, sc.plant.length, modal, shapes)
+    try:
+        return make_run(r.t[:n], r.theta_m[:n], r.theta_t[:n], r.theta_t_ref[:n],
+                        sc.plant.tip_mass, sc.plant.length, modal, shapes), None
+    except ValueError as e:
+        return None, str(e)
 
 
 def _time_limit(sc: Scenario) -> float | None:

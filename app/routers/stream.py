@@ -8,7 +8,6 @@ import logging
 import uuid
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 
@@ -19,7 +18,7 @@ from ..payloads import dumps
 from ..settings import Settings
 from ..streamqueue import Ticket
 from ..tabs import TAB_RE, TAB_RULE
-from ..workers import SimPool, StreamError, StreamRun, stream_task
+from ..workers import SimPool, StreamError, stream_task
 from .common import client_of
 
 if TYPE_CHECKING:
@@ -154,25 +153,6 @@ class Stream:
             await self.error(run_id, f"type: must be run, cancel, replay, seek, view or ping, got {kind!r}",
                              "type")
 
-    def play(self, viewer: ArmViewer, run: StreamRun,
-             series: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> None:
-        """The run on this tab's 3D arm (the viewer is in this process; the worker sent the
-        series). A diverged run ends in NaN (the simulator stops past 1e6 rad) and the viewer
-        refuses non-finite samples: play the finite part. The 3D view is a side show: whatever
-        it refuses, the run's frames and its done still go out."""
-        finite = np.logical_and.reduce([np.isfinite(a) for a in series])
-        n = len(finite) if finite.all() else int(np.argmin(finite))
-        if n == 0:
-            return
-        try:
-            t, theta_m, theta_t, theta_ref = (a[:n] for a in series)
-            # the truer arm (SPEC 8): bent by its modes
-            modal = None if run.modal is None else run.modal[:, :n]
-            viewer.play(self.tab, t, theta_m, theta_t, theta_ref, tip_mass=run.tip_mass,
-                        length=run.length, modal=modal, shapes=run.shapes)
-        except ValueError as e:
-            log.warning("3D view: run not played: %s", e)
-
     async def run(self, run_id: Any, scenario: Any, pace: str, fmt: str = "json",
                   chunk: int | None = None) -> None:
         chunk = chunk or self.settings.stream_chunk
@@ -185,9 +165,9 @@ class Stream:
                 await asyncio.shield(t.settled)
             # validation, simulation and encoding all happen in a worker process
             # (app/workers.py), reached through the fair line of app/streamqueue.py; a worker
-            # that dies under the run is replaced and the run retried by SimPool.run
+            # that dies under the run is replaced and the run retried by SimPool.submit
             ticket = self.procs.streams.submit(self, stream_task, scenario, run_id, chunk, fmt,
-                                               after=prev)
+                                               self.viewer is not None, after=prev)
             self.inflight = ticket
             out = await ticket.result
             if isinstance(out, StreamError):
@@ -197,16 +177,18 @@ class Stream:
             frames = out.frames
             loop = asyncio.get_running_loop()
             await self.send(frames[0])
-            series = out.series()
             if self.viewer is not None:
-                self.play(self.viewer, out, series)
+                # the 3D view is a side show: whatever it refuses, the frames and done go out
+                if out.arm is not None:
+                    self.viewer.play_run(self.tab, out.arm)
+                elif out.arm_error is not None:
+                    log.warning("3D view: run not played: %s", out.arm_error)
             t0 = loop.time()
-            ts = series[0]
-            n = len(ts)
+            ts = out.times() if pace == "realtime" else None
             for i, frame in enumerate(frames[1:-1]):
-                if pace == "realtime":
+                if ts is not None:
                     # send a chunk once the wall clock has reached its last sample
-                    last = min((i + 1) * chunk, n) - 1
+                    last = min((i + 1) * chunk, len(ts)) - 1
                     delay = t0 + float(ts[last]) - loop.time()
                     if delay > 0:
                         await asyncio.sleep(delay)

@@ -11,6 +11,7 @@ import viser
 
 from flexarm_core import MODEL_DEFLECTION_LIMIT, beam_shape
 
+from ..armrun import BEAM_POINTS
 from .viser_internals import client_alive, set_position, set_wxyz
 
 __all__ = ["CAMERA_PRESETS", "MAX_SCALE", "REST_POSE", "ClientScene", "Pose", "build_shared_scene",
@@ -20,8 +21,7 @@ __all__ = ["CAMERA_PRESETS", "MAX_SCALE", "REST_POSE", "ClientScene", "Pose", "b
 _ARM_Z = 0.03  # beam plane above the table top
 _TABLE_SIZE = 1.4
 _HUB_RADIUS = 0.035
-_BEAM_POINTS = 17  # samples of beam_shape sent per frame (a cubic: 17 points are plenty; four
-BEAM_POINTS = _BEAM_POINTS  # modes have at most 3.5 half waves: still 4+ points per half wave)
+_BEAM_POINTS = BEAM_POINTS  # samples of beam_shape sent per frame (app/armrun.py)
 _SPLINE_SEGMENTS = 96
 _BEAM_THICKNESS = 0.012
 _REST_TIP_MASS = 0.03

@@ -26,9 +26,10 @@ from typing import Any
 
 import viser
 
+from ..armrun import Run, make_run
 from ..tabs import TAB_RULE, valid_tab
 from .bridge import ViserBridge, tab_from_upstream_path
-from .playback import Tab, due, make_run, push
+from .playback import Tab, due, push
 from .scene import CAMERA_PRESETS, MAX_SCALE, ClientScene, build_shared_scene
 from .viser_internals import connection_path, websock_server
 
@@ -179,7 +180,15 @@ class ArmViewer:
         """
         if not valid_tab(tab):
             raise ValueError(f"tab: must be {TAB_RULE}")
-        run = make_run(t, theta_m, theta_t, theta_t_ref, tip_mass, length, modal, shapes)
+        self.play_run(tab, make_run(t, theta_m, theta_t, theta_t_ref, tip_mass, length, modal, shapes))
+
+    def play_run(self, tab: str, run: Run) -> None:
+        """`play` of a run already validated and thinned (app/armrun.make_run; a stream's
+        worker builds it, so the event loop only stores it)."""
+        if not valid_tab(tab):
+            raise ValueError(f"tab: must be {TAB_RULE}")
+        if not isinstance(run, Run):
+            raise ValueError("run: must be an app.armrun.Run (see make_run)")
         with self._lock:
             st = self._tab(tab)
             st.run = run
