@@ -5,11 +5,12 @@ controller (python-control) and encoding ~200 KB of JSON per run hold the GIL, s
 ran every stream on one core while the other idled (issue 13). Processes do not share a GIL.
 Each worker warms the numba kernels when it starts (loaded from numba's on-disk cache), so the
 first run of a class pays nothing. The viewer lives in the parent (viser's server is there):
-a stream task sends back, besides the encoded frames, the four series each tab's 3D arm plays.
+a stream task sends back, besides the encoded frames, the run each tab's 3D arm plays, ready
+to store (app/armrun.py).
 
 Workers are started with ``spawn``: forking the server would copy uvicorn's and viser's
 threads' locks in whatever state they are. A worker that dies (killed, out of memory) is
-replaced; the call it held fails with BrokenProcessPool and is run once more.
+replaced; the calls it held fail with BrokenProcessPool and are run once more.
 """
 
 from __future__ import annotations

@@ -100,12 +100,17 @@ async def _measured(srv: ServerProcess | None, base_url: str, args: argparse.Nam
         # pass after pass (bounded caches fill up, then stay)
         again = []
         for k in range(1, args.passes):
+            m0, w0 = machine_busy_seconds(), time.perf_counter()
             o = await run_load(base_url, clients=args.clients, seconds=args.seconds,
                                interval=args.interval, tabs=args.tabs, seed=args.seed + k,
                                tab_seed=args.seed, values=args.values, fmt=args.format,
                                chunk=args.chunk or None)
+            m1 = machine_busy_seconds()
+            steal = (round(100.0 * (m1[2] - m0[2]) / (time.perf_counter() - w0), 1)
+                     if m0 and m1 else None)  # the host's share varies pass to pass
             again.append({"errors": o["errors"], "p95_ms": o["request_to_done_ms"]["p95"],
-                          "completed": o["runs"]["completed"], "rss_mib_after": rss_mib(pid)})
+                          "completed": o["runs"]["completed"], "rss_mib_after": rss_mib(pid),
+                          "steal_percent_of_one_core": steal})
             out["errors"] += o["errors"]
             out["error_samples"] += o["error_samples"][:5]
         if again:
