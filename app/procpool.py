@@ -106,11 +106,19 @@ def _serve(sock: socket.socket, init: Callable[..., None], initargs: tuple[Any, 
         os.close(fds[0])
     init(*initargs)
     _send(sock, pickle.dumps((True, os.getpid()), protocol=5))
+    # OSError: the server closed its end while this worker was busy; nobody is waiting
+    with contextlib.suppress(OSError):
+        _answer(sock, shm, slots, slot_bytes)
+    os._exit(0)
+
+
+def _answer(sock: socket.socket, shm: mmap.mmap | None, slots: int, slot_bytes: int) -> None:
+    """Answer calls until the parent goes away."""
     k = 0
     while True:
         data = _recv(sock)
         if data is None:  # the server closed its end, or died
-            os._exit(0)
+            return
         try:
             fn, args = pickle.loads(data)
             out: tuple[bool, Any] = (True, fn(*args))
@@ -176,8 +184,7 @@ class ProcPool:
             raise ValueError("pipeline: must be >= 1")
         self.processes = int(processes)
         self.pipeline = int(pipeline)
-        shared = hasattr(os, "memfd_create") and hasattr(socket, "send_fds")
-        self.slot_bytes = int(slot_bytes) if shared else 0
+        self.slot_bytes = int(slot_bytes) if _memfd_works() else 0
         self._init = init
         self._initargs = initargs
         self._ctx = multiprocessing.get_context("spawn")
@@ -217,15 +224,18 @@ class ProcPool:
                 finally:
                     os.close(fd)
             data = _recv(parent)
-        except (TimeoutError, OSError):
-            data = None
+            why = "it exited" if data is None else ""
+        except TimeoutError:
+            data, why = None, f"not warm within {timeout:g} s"
+        except OSError as e:
+            data, why = None, str(e)
         if data is None:
             parent.close()
             if shm is not None:
                 shm.close()
             proc.kill()
             proc.join(5)
-            raise RuntimeError(f"a simulation worker did not start within {timeout:g} s")
+            raise RuntimeError(f"a simulation worker did not start: {why}")
         _, pid = pickle.loads(data)
         parent.setblocking(False)
         return _Worker(proc, parent, int(pid), shm, None if shm is None else memoryview(shm))
@@ -239,6 +249,8 @@ class ProcPool:
         deadline = time.monotonic() + timeout
         # spawned one after the other: each warms (numba cache) on its own core meanwhile
         for _ in range(self.processes):
+            if self._closed:  # shut down while warming up (SIGTERM at start-up)
+                break
             self._add(self._spawn(max(1.0, deadline - time.monotonic())))
         return self.pids()
 
@@ -304,7 +316,10 @@ class ProcPool:
         _close(w)
         w.proc.join(0)
         if not closed:
-            threading.Thread(target=self._respawn, name="flexarm-sim-respawn", daemon=True).start()
+            try:
+                threading.Thread(target=self._respawn, name="flexarm-sim-respawn", daemon=True).start()
+            except RuntimeError:  # no thread to be had: the next death or restart tries again
+                log.exception("cannot start a thread to replace a simulation worker")
         self._place()
 
     def _respawn(self) -> None:
@@ -465,6 +480,18 @@ class ProcPool:
             _close(w)
         self._ready.clear()
         _fail(self._loop, calls, err)
+
+
+def _memfd_works() -> bool:
+    """Whether answers can go through a memfd here (Linux; not refused by a sandbox)."""
+    if not (hasattr(os, "memfd_create") and hasattr(socket, "send_fds")):
+        return False
+    try:
+        os.close(os.memfd_create("flexarm-probe", os.MFD_CLOEXEC))
+    except OSError as e:
+        log.warning("shared memory for worker answers unavailable (%s): answers go inline", e)
+        return False
+    return True
 
 
 def _resolve(fut: asyncio.Future[Any], ok: bool, value: Any) -> None:

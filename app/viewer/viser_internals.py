@@ -87,16 +87,19 @@ def one_wakeup(clients: Iterable[viser.ClientHandle]) -> Iterator[None]:
     (a write to the loop's self-pipe that wakes viser's thread, which then contends for the GIL
     with the thread still pushing): 30 tabs took 30 of them per playback tick, and the server's
     event loop waited behind both threads (issue 13). Windows nested inside this one (each
-    scene's own ``atomic()``) do not flush."""
+    scene's own ``atomic()``) do not flush. A client whose buffer does not look as expected (a
+    viser that changed) is left out: its own window flushes it, as before."""
     buffers = []
     for c in clients:
         conn = getattr(c, "_websock_connection", None)
-        buf = conn.get_message_buffer() if conn is not None else None
-        if buf is None or not all(hasattr(buf, a) for a in
-                                  ("atomic_start", "buffer_lock", "atomic_counter", "event_loop",
-                                   "message_event")):
-            raise RuntimeError("viser changed: cannot group clients' atomic windows")
-        buffers.append(buf)
+        try:
+            buf = conn.get_message_buffer() if conn is not None else None
+        except Exception:
+            buf = None
+        if buf is not None and all(hasattr(buf, a) for a in
+                                   ("atomic_start", "buffer_lock", "atomic_counter", "event_loop",
+                                    "message_event")):
+            buffers.append(buf)
     started = []
     try:
         for b in buffers:

@@ -328,3 +328,33 @@ def test_a_worker_killed_under_two_calls_fails_both_and_is_replaced(tmp_path: An
         assert x == "after" and pid != pids[0] and pool.restarts == 1
     finally:
         pool.shutdown()
+
+
+@pytest.mark.timeout(300)
+def test_without_shared_memory_answers_travel_inline(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A sandbox that refuses memfd_create (seccomp, ENOSYS) costs speed, not the pool."""
+    import app.procpool as pp
+
+    def refused(*_: Any) -> int:
+        raise OSError(38, "Function not implemented")
+
+    monkeypatch.setattr(pp.os, "memfd_create", refused, raising=False)
+    pool = ProcPool(1, _no_init, (), pipeline=2)
+    assert pool.slot_bytes == 0
+    pool.start(timeout=240)
+    try:
+        async def go() -> list[bytes]:
+            return list(await asyncio.gather(*(pool.run(_blob, n) for n in (5, 300_000))))
+
+        assert asyncio.run(go()) == [_blob(5), _blob(300_000)]
+    finally:
+        pool.shutdown()
+
+
+def test_a_pool_shut_down_before_it_started_starts_no_worker(monkeypatch: pytest.MonkeyPatch) -> None:
+    pool = ProcPool(2, _no_init, ())
+    spawned: list[float] = []
+    real = pool._spawn
+    monkeypatch.setattr(pool, "_spawn", lambda timeout: spawned.append(timeout) or real(timeout))
+    pool.shutdown()  # SIGTERM while the server was still warming up
+    assert pool.start(timeout=60) == [] and spawned == []

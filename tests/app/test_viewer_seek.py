@@ -243,7 +243,8 @@ class _CountingLoop:
 def test_a_tick_for_many_clients_wakes_visers_loop_once(live: tuple[ArmViewer, str, int]) -> None:
     """Each client's own atomic window ends with a wake-up of viser's thread, which then fights
     the pushing thread for the GIL; a playback tick groups every client's window and wakes the
-    loop once. Every client still gets its pose."""
+    loop once. Every client still gets its pose. (These tabs never play: the playback thread
+    does not touch their buffers while the test counts.)"""
     viewer, _, port = live
     tabs = [secrets.token_urlsafe(9) for _ in range(3)]
     r = a_run()
