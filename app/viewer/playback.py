@@ -1,5 +1,5 @@
-"""Runs and per-tab playback state: a run validated and thinned for playback, the sample a tab
-shows at a given time, and one playback tick's work."""
+"""Per-tab playback state: the sample a tab shows at a given time, and one playback tick's work
+(a run validated and thinned for playback is app/armrun.py's `Run`, re-exported here)."""
 
 from __future__ import annotations
 
