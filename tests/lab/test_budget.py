@@ -106,28 +106,26 @@ def test_eight_expensive_runs_do_not_hold_up_another_student(srv: LiveServer) ->
 
 
 def test_one_client_cannot_queue_unbounded_simulations(srv: LiveServer) -> None:
+    """With its share of requests in flight, a client's next one is refused with 429. The share
+    is held by clients that never read their 28-MB answers (each holds its turn until it reads
+    or its write times out): answers that were read could end, and free a turn, before the
+    extra request arrives (seen once on a loaded machine)."""
     settings = srv.app.state.settings
     n = settings.max_requests_per_client
-    results: list[int] = []
-    lock = threading.Lock()
-
-    def post() -> None:
-        r = httpx.post(f"{srv.url}/api/v1/simulate", json=EXPENSIVE, headers=student(9), timeout=180)
-        with lock:
-            results.append(r.status_code)
-            if r.status_code == 429:
-                assert "FLEXARM_MAX_REQUESTS_PER_CLIENT" in r.json()["detail"]
-                assert r.json()["field"] is None and r.headers["retry-after"]
-
-    threads = [threading.Thread(target=post) for _ in range(n)]
-    for t in threads:
-        t.start()
-    wait_until(lambda: srv.app.state.gate.in_flight("10.0.0.9") == n, 60, "the client's share in flight")
-    extra = httpx.post(f"{srv.url}/api/v1/simulate", json={}, headers=student(9), timeout=30)
-    assert extra.status_code == 429 and extra.json()["field"] is None
-    for t in threads:
-        t.join(180)
-    assert results.count(200) == n
+    body = json.dumps(BIG).encode()
+    holders = [Lazy(srv.port, "10.0.0.9", body) for _ in range(n)]
+    try:
+        wait_until(lambda: srv.app.state.gate.in_flight("10.0.0.9") == n, 60, "the client's share in flight")
+        extra = httpx.post(f"{srv.url}/api/v1/simulate", json={}, headers=student(9), timeout=30)
+        assert extra.status_code == 429 and extra.json()["field"] is None
+        assert "FLEXARM_MAX_REQUESTS_PER_CLIENT" in extra.json()["detail"]
+        assert extra.headers["retry-after"]
+    finally:
+        for h in holders:
+            h.close()
+    wait_until(lambda: srv.app.state.gate.in_flight("10.0.0.9") == 0, 60, "the turns given back")
+    again = httpx.post(f"{srv.url}/api/v1/simulate", json={}, headers=student(9), timeout=30)
+    assert again.status_code == 200  # the client's share is its own again
 
 
 def _job(url: str, body: dict[str, Any], who: dict[str, str]) -> str:
